@@ -1,0 +1,31 @@
+//! Arbiters: who drives the body this step.
+//!
+//! | arbiter | decides by |
+//! | --- | --- |
+//! | [`Priority`] | Brooks' subsumption: ordered layers with activation conditions; the highest active layer suppresses all below |
+//! | [`Rule`] | a user closure, or thresholds on named cues (data, from a spec) |
+//! | [`Fixed`] | always the same loop (a baseline) |
+//! | [`RandomChoice`] | a uniformly random loop from the arbiter's seeded stream (a baseline) |
+//! | [`Fusion`] | blends all proposals with utility weights (a `Fuse` decision) |
+//!
+//! All implement [`brooks::Arbiter`]; the test kit's `check_arbiter` (and
+//! `check_subsumption` for [`Priority`]) holds them to the arbiter contract.
+
+pub mod fixed;
+pub mod fusion;
+pub mod priority;
+pub mod random;
+pub mod rule;
+
+pub use fixed::Fixed;
+pub use fusion::Fusion;
+pub use priority::{Layer, Priority};
+pub use random::RandomChoice;
+pub use rule::{Comparison, Rule, RuleError, Threshold, ThresholdSpec};
+
+use std::borrow::Cow;
+
+/// The index of a loop by name, for arbiters configured by name.
+pub fn loop_index(loop_names: &[Cow<'static, str>], name: &str) -> Option<usize> {
+    loop_names.iter().position(|n| n == name)
+}

@@ -1,0 +1,143 @@
+//! Every non-learned arbiter through the test kit's contracts.
+
+use brooks::testkit::{arbiter_cases, binaural_envelope, check_arbiter, check_subsumption, cue_frame, ContractConfig};
+use brooks::{Arbiter, ArbiterInput, BinauralEnvelope, Choice, MotorCommand, SeedTree};
+use brooks_arbiters::{Comparison, Fixed, Fusion, Layer, Priority, RandomChoice, Rule, Threshold, ThresholdSpec};
+use brooks_behaviors::EchoCues;
+use proptest::strategy::Strategy;
+use std::borrow::Cow;
+
+type P = BinauralEnvelope;
+type F = EchoCues;
+
+fn cases(loops: usize) -> impl Strategy<Value = brooks::testkit::ArbiterCase<P, F>> {
+    arbiter_cases(
+        binaural_envelope(50, 0.13, 1.5),
+        cue_frame::<F>(vec![
+            (0.0, 49.0),
+            (0.04, 3.51),
+            (-12.0, 12.0),
+            (0.0, 4.0),
+            (0.0, 4.0),
+            (0.0, 1.0),
+        ]),
+        loops,
+    )
+}
+
+fn bat_priority() -> Priority<P, F> {
+    Priority::new(
+        vec![
+            Layer::new("obstacle-near", "loop0", |i: &ArbiterInput<'_, P, F>| {
+                i.cues.onset_distance_m <= 0.5
+            }),
+            Layer::new("target-ahead", "loop1", |i: &ArbiterInput<'_, P, F>| {
+                i.cues.iid_db.abs() < 1.0
+            }),
+            Layer::new("anything-heard", "loop2", |i: &ArbiterInput<'_, P, F>| {
+                i.cues.silent == 0.0
+            }),
+        ],
+        "loop0",
+    )
+}
+
+#[test]
+fn baselines_satisfy_the_arbiter_contract() {
+    let config = ContractConfig::default();
+    check_arbiter(|| Fixed::new("loop1"), cases(2), config).unwrap();
+    check_arbiter(|| RandomChoice, cases(3), config).unwrap();
+}
+
+#[test]
+fn rules_satisfy_the_arbiter_contract() {
+    let spec = ThresholdSpec {
+        name: "near-avoid".into(),
+        thresholds: vec![Threshold {
+            cue: "onset_distance_m".into(),
+            when: Comparison::Below,
+            value: 0.6,
+            then: 0,
+        }],
+        otherwise: 1,
+    };
+    check_arbiter(
+        || Rule::<P, F>::thresholds(spec.clone()).unwrap(),
+        cases(2),
+        ContractConfig::default(),
+    )
+    .unwrap();
+    check_arbiter(
+        || {
+            Rule::<P, F>::from_fn("left-louder", 2, |i| {
+                ((i.cues.iid_db > 0.0) as usize, Cow::Borrowed("iid"))
+            })
+        },
+        cases(2),
+        ContractConfig::default(),
+    )
+    .unwrap();
+}
+
+#[test]
+fn priority_satisfies_the_arbiter_and_subsumption_contracts() {
+    check_arbiter(bat_priority, cases(3), ContractConfig::default()).unwrap();
+    check_subsumption(bat_priority, cases(3), ContractConfig::default()).unwrap();
+}
+
+#[test]
+fn fusion_satisfies_the_arbiter_contract() {
+    let make = || {
+        Fusion::<P, F>::new(vec![
+            Box::new(|i: &ArbiterInput<'_, P, F>| 1.0 / i.cues.onset_distance_m.max(0.04)),
+            Box::new(|i: &ArbiterInput<'_, P, F>| i.cues.window_left + i.cues.window_right),
+        ])
+    };
+    check_arbiter(make, cases(2), ContractConfig::default()).unwrap();
+}
+
+#[test]
+fn a_threshold_on_an_unknown_cue_is_refused() {
+    let spec = ThresholdSpec {
+        name: "typo".into(),
+        thresholds: vec![Threshold {
+            cue: "onset_m".into(),
+            when: Comparison::Below,
+            value: 0.6,
+            then: 0,
+        }],
+        otherwise: 1,
+    };
+    let err = Rule::<P, F>::thresholds(spec)
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    assert!(err.contains("onset_m") && err.contains("onset_distance_m"), "{err}");
+}
+
+#[test]
+fn priority_falls_back_to_the_default_and_reports_layer_activity() {
+    let mut p = bat_priority();
+    let names: Vec<Cow<'static, str>> = (0..3).map(|i| Cow::Owned(format!("loop{i}"))).collect();
+    let percept = BinauralEnvelope::zeros(50);
+    let cues = EchoCues {
+        onset_distance_m: 3.51,
+        iid_db: 5.0,
+        silent: 1.0,
+        ..EchoCues::default()
+    };
+    let proposals = [MotorCommand::STOP; 3];
+    let input = ArbiterInput {
+        step: 0,
+        percept: &percept,
+        cues: &cues,
+        proposals: &proposals,
+        loop_names: &names,
+        previous: None,
+        truth: None,
+    };
+    let d = p.decide(&input, &mut SeedTree::new(0).rng());
+    assert_eq!(d.choice, Choice::Select(0));
+    assert_eq!(d.reasons.rule.as_deref(), Some("default"));
+    assert_eq!(d.reasons.scores.as_slice(), &[0.0, 0.0, 0.0]);
+}

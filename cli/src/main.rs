@@ -1,0 +1,44 @@
+//! `brooks`: the command line of the Brooks behavior-based robotics library.
+//!
+//! Thin by design: each subcommand parses its flags, calls the libraries and prints. Errors
+//! become one line on stderr and exit code 1 (2 for bad usage, from clap).
+
+mod demo;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "brooks",
+    version,
+    about = "Behavior-based robotics: run, train and reproduce the echolocating-bat model"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the bat's loops on the toy corridor world under several arbiters and print outcome rates.
+    Demo(demo::DemoArgs),
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_env("BROOKS_LOG").unwrap_or_else(|_| "warn".into()))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Demo(args) => demo::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("brooks: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,285 @@
+//! The agent: a sensor, a cue extractor, loops and an arbiter, composed, with the step
+//! order of `specs/semantics.md` (rules 1–6) in one place.
+
+use crate::arbiter::{Arbiter, ArbiterInput, Choice, Decision, GroundTruth, Reasons};
+use crate::behavior::{Behavior, BehaviorContext};
+use crate::cue::CueExtractor;
+use crate::lifecycle::{Lifecycle, LifecycleEvent, LifecycleKind, LoopStatus};
+use crate::motor::MotorCommand;
+use crate::seed::{Rng, SeedTree};
+use crate::sensor::Sensor;
+use std::borrow::Cow;
+use thiserror::Error;
+
+/// A loop as the agent stores it.
+pub type BoxedBehavior<F> = Box<dyn Behavior<F> + Send>;
+
+/// Why an agent could not be assembled.
+#[derive(Debug, Error, PartialEq)]
+pub enum AssemblyError {
+    #[error("an agent needs at least one loop")]
+    NoLoops,
+    #[error("two loops are called `{0}`; loop names must be unique")]
+    DuplicateLoop(String),
+    #[error("arbiter `{arbiter}` cannot drive loops {loops:?}: {reason}")]
+    Rejected {
+        arbiter: String,
+        loops: Vec<String>,
+        reason: String,
+    },
+    #[error("the step length must be positive and finite, got {0} s")]
+    BadStep(f64),
+}
+
+/// The random streams of one episode, derived from the agent's seed by name.
+struct Streams {
+    cues: Rng,
+    loops: Vec<Rng>,
+    arbiter: Rng,
+}
+
+impl Streams {
+    fn derive(seed: SeedTree, names: &[Cow<'static, str>]) -> Self {
+        Self {
+            cues: seed.child("cues").rng(),
+            loops: names.iter().map(|n| seed.child("loop").child(n).rng()).collect(),
+            arbiter: seed.child("arbiter").rng(),
+        }
+    }
+}
+
+/// A behavior-based agent.
+pub struct Agent<S: Sensor, X: CueExtractor<S::Percept>, A> {
+    sensor: S,
+    cue_extractor: X,
+    loops: Vec<BoxedBehavior<X::Frame>>,
+    names: Vec<Cow<'static, str>>,
+    arbiter: A,
+    dt_s: f64,
+    // Running state (bonsai's split: the parts above describe, these run).
+    percept: S::Percept,
+    reference: Option<S::Percept>,
+    cues: X::Frame,
+    proposals: Vec<MotorCommand>,
+    decision: Decision,
+    command: MotorCommand,
+    lifecycle: Lifecycle,
+    streams: Streams,
+    step: u64,
+}
+
+impl<S, X, A> Agent<S, X, A>
+where
+    S: Sensor,
+    X: CueExtractor<S::Percept>,
+    A: Arbiter<S::Percept, X::Frame>,
+{
+    /// Assemble an agent. Loop names must be unique and the arbiter must accept them.
+    pub fn new(
+        sensor: S,
+        cue_extractor: X,
+        loops: Vec<BoxedBehavior<X::Frame>>,
+        arbiter: A,
+        dt_s: f64,
+    ) -> Result<Self, AssemblyError> {
+        if loops.is_empty() {
+            return Err(AssemblyError::NoLoops);
+        }
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(AssemblyError::BadStep(dt_s));
+        }
+        let names: Vec<Cow<'static, str>> = loops.iter().map(|b| b.name()).collect();
+        for (i, n) in names.iter().enumerate() {
+            if names[..i].contains(n) {
+                return Err(AssemblyError::DuplicateLoop(n.to_string()));
+            }
+        }
+        arbiter.accepts(&names).map_err(|reason| AssemblyError::Rejected {
+            arbiter: arbiter.name().into_owned(),
+            loops: names.iter().map(|n| n.to_string()).collect(),
+            reason,
+        })?;
+        let percept = sensor.blank_percept();
+        let streams = Streams::derive(SeedTree::new(0), &names);
+        let n = loops.len();
+        Ok(Self {
+            sensor,
+            cue_extractor,
+            loops,
+            names,
+            arbiter,
+            dt_s,
+            percept,
+            reference: None,
+            cues: X::Frame::default(),
+            proposals: vec![MotorCommand::STOP; n],
+            decision: Decision::select(0, Reasons::default()),
+            command: MotorCommand::STOP,
+            lifecycle: Lifecycle::new(n),
+            streams,
+            step: 0,
+        })
+    }
+
+    /// Start an episode: derive every stream from `seed`, reset all parts, and hand the cue
+    /// extractor the sensor's view of the world's reference stimulus (rule 0).
+    pub fn reset(&mut self, seed: SeedTree, reference: Option<&S::Stimulus>) {
+        self.streams = Streams::derive(seed, &self.names);
+        self.sensor.reset();
+        self.reference = reference.map(|stimulus| {
+            let mut p = self.sensor.blank_percept();
+            self.sensor.sense(stimulus, &mut p);
+            p
+        });
+        self.sensor.reset();
+        self.cue_extractor.reset(self.reference.as_ref());
+        self.loops.iter_mut().for_each(|b| b.reset());
+        self.arbiter.reset();
+        self.lifecycle.reset();
+        self.step = 0;
+    }
+
+    /// Rules 1–2: sense the stimulus, then extract the cue frame from the new percept.
+    pub fn perceive(&mut self, stimulus: &S::Stimulus) {
+        self.sensor.sense(stimulus, &mut self.percept);
+        self.cue_extractor
+            .extract(&self.percept, &mut self.streams.cues, &mut self.cues);
+    }
+
+    /// Rules 3–5: every loop proposes, the arbiter decides, the lifecycle moves. Returns the
+    /// command for the body.
+    pub fn decide(&mut self, truth: Option<&dyn GroundTruth>) -> MotorCommand {
+        self.propose_all();
+        let input = ArbiterInput {
+            step: self.step,
+            percept: &self.percept,
+            cues: &self.cues,
+            proposals: &self.proposals,
+            loop_names: &self.names,
+            previous: self.previous(),
+            truth,
+        };
+        let decision = self.arbiter.decide(&input, &mut self.streams.arbiter);
+        self.commit(decision)
+    }
+
+    /// Rules 3–5 with the decision made outside (a learning algorithm's action).
+    pub fn apply(&mut self, decision: Decision) -> MotorCommand {
+        self.propose_all();
+        self.commit(decision)
+    }
+
+    /// End of episode: the driving loop finishes (rule 9).
+    pub fn finish(&mut self) -> &[LifecycleEvent] {
+        let events = self.lifecycle.finish();
+        for e in events {
+            self.loops[e.loop_index].on_finished();
+        }
+        events
+    }
+
+    fn previous(&self) -> Option<usize> {
+        let mut active = self
+            .lifecycle
+            .status()
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| **s == LoopStatus::Active);
+        match (active.next(), active.next()) {
+            (Some((i, _)), None) => Some(i),
+            _ => None,
+        }
+    }
+
+    fn propose_all(&mut self) {
+        let status = self.lifecycle.status();
+        for (i, (b, rng)) in self.loops.iter_mut().zip(self.streams.loops.iter_mut()).enumerate() {
+            let mut ctx = BehaviorContext {
+                step: self.step,
+                dt_s: self.dt_s,
+                status: status[i],
+                rng,
+            };
+            self.proposals[i] = b.propose(&self.cues, &mut ctx);
+        }
+    }
+
+    fn commit(&mut self, decision: Decision) -> MotorCommand {
+        // An out-of-range selection is an arbiter bug; never index out of bounds on it.
+        let decision = match decision.choice {
+            Choice::Select(i) if i >= self.loops.len() => {
+                tracing::error!(
+                    selected = i,
+                    loops = self.loops.len(),
+                    "arbiter selected a loop that does not exist; stopping"
+                );
+                Decision::fuse(MotorCommand::STOP, Reasons::rule("invalid selection"))
+            }
+            _ => decision,
+        };
+        let command = match decision.choice {
+            Choice::Select(i) => self.proposals[i],
+            Choice::Fuse(c) => c,
+        };
+        let events = match decision.choice {
+            Choice::Select(k) => self.lifecycle.transition(|i| i == k),
+            Choice::Fuse(_) => self.lifecycle.transition(|_| true),
+        };
+        for e in events {
+            match e.kind {
+                LifecycleKind::Activated => self.loops[e.loop_index].on_activated(),
+                LifecycleKind::Cancelled => self.loops[e.loop_index].on_cancelled(),
+                LifecycleKind::Finished => self.loops[e.loop_index].on_finished(),
+            }
+        }
+        self.decision = decision;
+        self.command = command;
+        self.step += 1;
+        command
+    }
+
+    pub fn percept(&self) -> &S::Percept {
+        &self.percept
+    }
+    /// The sensor's view of this episode's reference stimulus.
+    pub fn reference_percept(&self) -> Option<&S::Percept> {
+        self.reference.as_ref()
+    }
+    pub fn cues(&self) -> &X::Frame {
+        &self.cues
+    }
+    pub fn proposals(&self) -> &[MotorCommand] {
+        &self.proposals
+    }
+    pub fn decision(&self) -> &Decision {
+        &self.decision
+    }
+    pub fn command(&self) -> MotorCommand {
+        self.command
+    }
+    pub fn lifecycle_events(&self) -> &[LifecycleEvent] {
+        self.lifecycle.events()
+    }
+    pub fn loop_status(&self) -> &[LoopStatus] {
+        self.lifecycle.status()
+    }
+    pub fn loop_names(&self) -> &[Cow<'static, str>] {
+        &self.names
+    }
+    pub fn arbiter(&self) -> &A {
+        &self.arbiter
+    }
+    pub fn arbiter_mut(&mut self) -> &mut A {
+        &mut self.arbiter
+    }
+    pub fn sensor(&self) -> &S {
+        &self.sensor
+    }
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+    /// Decisions taken so far in this episode.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+}

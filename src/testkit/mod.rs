@@ -1,0 +1,14 @@
+//! The test kit (feature `testkit`): proptest strategies for the framework's types and
+//! contract checks that any user's `Behavior`, `Arbiter` or `Environment` can be run
+//! through, the way Gymnasium's `check_env` serves environment authors.
+//!
+//! Each check returns `Err(ContractViolation)` with the smallest failing case proptest
+//! found, so a test reads `check_behavior(...).unwrap()`.
+
+mod contracts;
+mod strategies;
+
+pub use contracts::{
+    check_arbiter, check_behavior, check_env, check_subsumption, ArbiterCase, ContractConfig, ContractViolation,
+};
+pub use strategies::{arbiter_cases, binaural_envelope, cue_frame, motor_command, pose};

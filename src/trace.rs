@@ -1,0 +1,192 @@
+//! Per-step traces: what the runner records, and where it goes.
+//!
+//! A trace is JSON Lines: one `episode` line (the seed and everything needed to replay),
+//! one `step` line per step, one `end` line. The sink is a type parameter of the runner, so
+//! [`NoTrace`] compiles to nothing on the hot path (after bonsai's tracer).
+
+use crate::arbiter::Decision;
+use crate::lifecycle::LifecycleEvent;
+use crate::motor::MotorCommand;
+use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
+use std::io::Write;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum TraceError {
+    #[error("trace output: {0}")]
+    Io(#[from] std::io::Error),
+    #[error("trace encoding: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+/// The first line of an episode: enough to re-run it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeHeader {
+    pub episode: u64,
+    /// The episode's seed (its node in the run's seed tree).
+    pub seed: u64,
+    pub loops: Vec<String>,
+    pub arbiter: String,
+    /// Free-form description of the run (experiment name, spec file, …).
+    #[serde(default)]
+    pub label: String,
+}
+
+/// One step, as borrowed views of the agent's and world's state.
+#[derive(Debug, Serialize)]
+pub struct StepRecord<'a, P, F, I> {
+    pub episode: u64,
+    pub step: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub percept: Option<&'a P>,
+    pub cues: &'a F,
+    pub proposals: &'a [MotorCommand],
+    pub decision: &'a Decision,
+    pub command: MotorCommand,
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    pub lifecycle: &'a [LifecycleEvent],
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    pub info: &'a I,
+}
+
+/// How an episode ended.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeEnd {
+    pub episode: u64,
+    pub steps: u64,
+    pub total_reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lifecycle: Vec<LifecycleEvent>,
+}
+
+/// Where records go. All methods but `record` default to doing nothing.
+pub trait TraceSink<P, F, I> {
+    fn begin_episode(&mut self, _header: &EpisodeHeader) -> Result<(), TraceError> {
+        Ok(())
+    }
+    fn record(&mut self, record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError>;
+    fn end_episode(&mut self, _end: &EpisodeEnd) -> Result<(), TraceError> {
+        Ok(())
+    }
+    /// Whether records should carry the percept (larger traces, needed for echo figures).
+    fn wants_percepts(&self) -> bool {
+        false
+    }
+}
+
+/// Records nothing, costs nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoTrace;
+
+impl<P, F, I> TraceSink<P, F, I> for NoTrace {
+    #[inline(always)]
+    fn record(&mut self, _record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError> {
+        Ok(())
+    }
+}
+
+impl<P, F, I, T: TraceSink<P, F, I> + ?Sized> TraceSink<P, F, I> for &mut T {
+    fn begin_episode(&mut self, header: &EpisodeHeader) -> Result<(), TraceError> {
+        (**self).begin_episode(header)
+    }
+    fn record(&mut self, record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError> {
+        (**self).record(record)
+    }
+    fn end_episode(&mut self, end: &EpisodeEnd) -> Result<(), TraceError> {
+        (**self).end_episode(end)
+    }
+    fn wants_percepts(&self) -> bool {
+        (**self).wants_percepts()
+    }
+}
+
+/// Two sinks at once (a file and an outcome labeller).
+impl<P, F, I, A: TraceSink<P, F, I>, B: TraceSink<P, F, I>> TraceSink<P, F, I> for (A, B) {
+    fn begin_episode(&mut self, header: &EpisodeHeader) -> Result<(), TraceError> {
+        self.0.begin_episode(header)?;
+        self.1.begin_episode(header)
+    }
+    fn record(&mut self, record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError> {
+        self.0.record(record)?;
+        self.1.record(record)
+    }
+    fn end_episode(&mut self, end: &EpisodeEnd) -> Result<(), TraceError> {
+        self.0.end_episode(end)?;
+        self.1.end_episode(end)
+    }
+    fn wants_percepts(&self) -> bool {
+        self.0.wants_percepts() || self.1.wants_percepts()
+    }
+}
+
+#[derive(Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+enum Line<'a, T> {
+    Episode(&'a EpisodeHeader),
+    Step(&'a T),
+    End(&'a EpisodeEnd),
+}
+
+/// Writes JSON Lines.
+pub struct JsonlTrace<W: Write> {
+    out: W,
+    percepts: bool,
+}
+
+impl<W: Write> JsonlTrace<W> {
+    pub fn new(out: W) -> Self {
+        Self { out, percepts: false }
+    }
+
+    /// Also write each step's percept.
+    pub fn with_percepts(mut self, on: bool) -> Self {
+        self.percepts = on;
+        self
+    }
+
+    pub fn into_inner(self) -> W {
+        self.out
+    }
+
+    fn line<T: Serialize>(&mut self, line: &Line<'_, T>) -> Result<(), TraceError> {
+        serde_json::to_writer(&mut self.out, line)?;
+        self.out.write_all(b"\n")?;
+        Ok(())
+    }
+}
+
+impl<P: Serialize, F: Serialize, I: Serialize, W: Write> TraceSink<P, F, I> for JsonlTrace<W> {
+    fn begin_episode(&mut self, header: &EpisodeHeader) -> Result<(), TraceError> {
+        self.line::<()>(&Line::Episode(header))
+    }
+    fn record(&mut self, record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError> {
+        self.line(&Line::Step(record))
+    }
+    fn end_episode(&mut self, end: &EpisodeEnd) -> Result<(), TraceError> {
+        self.line::<()>(&Line::End(end))?;
+        self.out.flush()?;
+        Ok(())
+    }
+    fn wants_percepts(&self) -> bool {
+        self.percepts
+    }
+}
+
+/// A parsed line of a JSON Lines trace, for tools that read traces back (replay, figures).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum TraceLine {
+    Episode(EpisodeHeader),
+    Step(serde_json::Map<String, serde_json::Value>),
+    End(EpisodeEnd),
+}
+
+/// The loop names of a header as the borrowed names agents use.
+pub fn loop_names(names: &[Cow<'static, str>]) -> Vec<String> {
+    names.iter().map(|n| n.to_string()).collect()
+}
