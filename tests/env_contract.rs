@@ -31,9 +31,14 @@ fn the_selection_environment_keeps_the_environment_contract() {
 fn the_selection_environment_refuses_a_loop_that_does_not_exist() {
     use brooks::{EnvError, Environment};
     let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
-    let mut env =
-        SelectionEnv::new(ToyWorld::new(ToySpec::corridor()), IdealEar, EchoCueExtractor::default(), loops, 0.02)
-            .unwrap();
+    let mut env = SelectionEnv::new(
+        ToyWorld::new(ToySpec::corridor()),
+        IdealEar,
+        EchoCueExtractor::default(),
+        loops,
+        0.02,
+    )
+    .unwrap();
     env.reset(1).unwrap();
     assert!(matches!(env.step(&2), Err(EnvError::InvalidAction(_))));
 }
