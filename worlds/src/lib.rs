@@ -1,7 +1,15 @@
 //! Worlds for Brooks agents.
 //!
-//! - [`toy`]: a geometric echo world with no acoustics: objects become envelope bumps at the
-//!   bin of their range, louder in the ear they face. Fast and transparent; used by the
-//!   framework's end-to-end tests and the first demo.
+//! EchoVR, the simulated world of the reference bat (REFERENCE_MODEL §1, §2, §5):
+//! - [`waveform`]: the binaural recording and its time/range axis;
+//! - [`npy`]: the `.npy` format of echo recordings;
+//! - [`filters`], [`gammatone`], [`cochlea`]: the cochlear model, a `Sensor`;
+//!
+//! and [`toy`]: a geometric echo world with no acoustics, for fast framework tests.
 
+pub mod cochlea;
+pub mod filters;
+pub mod gammatone;
+pub mod npy;
 pub mod toy;
+pub mod waveform;

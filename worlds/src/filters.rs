@@ -1,0 +1,113 @@
+//! Causal IIR filters in transposed direct form II, zero initial state, output length =
+//! input length: scipy's `lfilter(b, a, x)`, which the reference code uses everywhere
+//! (REFERENCE_MODEL §1.5, §2). Coefficients are scipy's Butterworth designs, copied to full
+//! precision from `tests/fixtures/synthetic/filters.json` (written by `generate.py` there);
+//! the golden-vector tests hold the filters to scipy's output.
+
+/// A rational transfer function b(z)/a(z) with `M` coefficients each (order M − 1), a[0] = 1.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Iir<const M: usize> {
+    pub b: [f64; M],
+    pub a: [f64; M],
+}
+
+/// `butter(4, [20e3, 80e3], 'band', fs=300e3)`: the cochlea's input band-pass (§2 step 1).
+pub const BANDPASS4_20_80K: Iir<9> = Iir {
+    b: [
+        0.046582906636443676,
+        0.0,
+        -0.1863316265457747,
+        0.0,
+        0.27949743981866204,
+        0.0,
+        -0.1863316265457747,
+        0.0,
+        0.046582906636443676,
+    ],
+    a: [
+        1.0,
+        -2.955497369816083,
+        4.229821300806417,
+        -4.15290492547814,
+        3.2146803672344504,
+        -1.8426810508779519,
+        0.7207584256656185,
+        -0.18735774404833505,
+        0.030118875043169253,
+    ],
+};
+
+/// `butter(2, [20e3, 80e3], 'band', fs=300e3)`: applied to the summed echo (§1.5).
+pub const BANDPASS2_20_80K: Iir<5> = Iir {
+    b: [0.20657208382614792, 0.0, -0.41314416765229584, 0.0, 0.20657208382614792],
+    a: [1.0, -1.4644484564764655, 0.9674352336791583, -0.4704220108818508, 0.1958157126558331],
+};
+
+/// `butter(2, 1e3, 'low', fs=300e3)`: the cochlea's envelope low-pass (§2 step 5).
+pub const LOWPASS2_1K: Iir<3> = Iir {
+    b: [0.00010805808154678766, 0.00021611616309357532, 0.00010805808154678766],
+    a: [1.0, -1.970382898698747, 0.9708151310249342],
+};
+
+impl<const M: usize> Iir<M> {
+    /// Filter one signal in place.
+    pub fn filter(&self, x: &mut [f64]) {
+        let mut z = [0.0f64; M];
+        for v in x.iter_mut() {
+            let input = *v;
+            let y = self.b[0].mul_add(input, z[0]);
+            for i in 0..M - 1 {
+                z[i] = self.b[i + 1].mul_add(input, (-self.a[i + 1]).mul_add(y, z[i + 1]));
+            }
+            *v = y;
+        }
+    }
+
+    /// Filter two signals of equal length in place, in lock-step (both ears at once: the two
+    /// independent recurrences share one SIMD register).
+    pub fn filter_pair(&self, left: &mut [f64], right: &mut [f64]) {
+        let mut z = [[0.0f64; 2]; M];
+        for (l, r) in left.iter_mut().zip(right.iter_mut()) {
+            let input = [*l, *r];
+            let mut y = [0.0; 2];
+            for lane in 0..2 {
+                y[lane] = self.b[0].mul_add(input[lane], z[0][lane]);
+            }
+            for i in 0..M - 1 {
+                for lane in 0..2 {
+                    z[i][lane] = self.b[i + 1].mul_add(input[lane], (-self.a[i + 1]).mul_add(y[lane], z[i + 1][lane]));
+                }
+            }
+            *l = y[0];
+            *r = y[1];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_lowpass_has_unit_dc_gain_and_the_bandpasses_block_dc() {
+        let mut dc = vec![1.0; 20_000];
+        LOWPASS2_1K.filter(&mut dc);
+        assert!((dc[19_999] - 1.0).abs() < 1e-9);
+        for m in [&BANDPASS4_20_80K.b[..], &BANDPASS2_20_80K.b[..]] {
+            assert!(m.iter().sum::<f64>().abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn pair_filtering_equals_filtering_each_signal() {
+        let a: Vec<f64> = (0..500).map(|i| ((i * 37) % 11) as f64 - 5.0).collect();
+        let b: Vec<f64> = (0..500).map(|i| ((i * 13) % 7) as f64 - 3.0).collect();
+        let (mut a1, mut b1) = (a.clone(), b.clone());
+        BANDPASS4_20_80K.filter(&mut a1);
+        BANDPASS4_20_80K.filter(&mut b1);
+        let (mut a2, mut b2) = (a, b);
+        BANDPASS4_20_80K.filter_pair(&mut a2, &mut b2);
+        assert_eq!(a1, a2);
+        assert_eq!(b1, b2);
+    }
+}
