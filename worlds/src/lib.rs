@@ -8,8 +8,10 @@
 //! and [`toy`]: a geometric echo world with no acoustics, for fast framework tests.
 
 pub mod cochlea;
+pub mod echo_bank;
 pub mod filters;
 pub mod gammatone;
 pub mod npy;
+pub mod synthesis;
 pub mod toy;
 pub mod waveform;

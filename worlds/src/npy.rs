@@ -10,7 +10,7 @@ use std::io::Write;
 use std::path::Path;
 use thiserror::Error;
 
-#[derive(Debug, Error, PartialEq)]
+#[derive(Clone, Debug, Error, PartialEq)]
 pub enum NpyError {
     #[error("not a numpy file (no \\x93NUMPY magic)")]
     NotNumpy,

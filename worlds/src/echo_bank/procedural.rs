@@ -1,0 +1,572 @@
+//! The embedded default bank: a physically based echo generator (REFERENCE_MODEL §11.1).
+//!
+//! Each recording is what one microphone of the sonar head records for one call:
+//!
+//! - the **emission leak**, the 40 kHz pulse picked up directly, at the start of every
+//!   recording (onset sample 60, peak ≈ 1070 at sample 150);
+//! - static **room clutter**: a few weak reflections at fixed ranges, the same in every
+//!   recording (so that background subtraction removes them, as with the real bank);
+//! - coloured Gaussian **noise**: an AR(2) process fitted to the autocorrelation of the real
+//!   noise floor (σ ≈ 0.62);
+//! - the **object**: a pole is one specular reflection from its front surface; a plant is
+//!   many leaf reflectors spread over ≈ 50 cm with Rayleigh strengths and random phases. Every
+//!   reflection also arrives once more by a path via the floor (the "reverb" packet of
+//!   §1.4), one-way √(ρ² + H²) later, weaker at steep elevations.
+//!
+//! Reflections are the echo pulse (gamma-shaped envelope with a slow tail, fitted to the
+//! Hilbert envelope of the real echoes) delayed by their one-way range ρ (1764.7 samples/m),
+//! with spherical-type spreading ρ^−n, two-way absorption of 1.31 dB/m and a two-ear
+//! directivity: each ear's axis points 30° to its side, so a positive azimuth (left) is
+//! louder in the left ear.
+//!
+//! The constants are calibrated on the measured echoes in `../shared/echoes` (pole and plant
+//! at 0.5 and 1 m); `tests/echo_calibration.rs` prints synthetic beside real figures and
+//! checks them, and checks the generator against the measured bank at distances it was not
+//! fitted on. Everything is seeded: a cell is a pure function of (seed, cell).
+
+use super::{BankError, BankGrid, CellId, CellRecordings, EchoClass, EchoSource};
+use crate::npy::Matrix;
+use crate::waveform::{METRES_PER_SAMPLE, SAMPLES, SAMPLE_RATE_HZ};
+use brooks::{Rng, SeedTree};
+use rand::Rng as _;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Envelope of a pulse: a gamma rise (t/tp)^k·e^{k(1−t/tp)} plus a tail
+/// B·(1 − e^{−t/20})·e^{−t/τ}, t in samples from the onset.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PulseShape {
+    /// Samples from onset to the peak of the gamma part.
+    pub rise_samples: f64,
+    /// Gamma shape k.
+    pub shape: f64,
+    /// Tail height relative to the gamma peak.
+    pub tail_ratio: f64,
+    /// Tail decay constant, samples.
+    pub tail_samples: f64,
+}
+
+impl PulseShape {
+    fn envelope(&self, t: f64) -> f64 {
+        if t <= 0.0 {
+            return 0.0;
+        }
+        let x = t / self.rise_samples;
+        let gamma = (self.shape * (x.ln() + 1.0 - x)).exp();
+        let tail = self.tail_ratio * (1.0 - (-t / 20.0).exp()) * (-t / self.tail_samples).exp();
+        gamma + tail
+    }
+
+    /// Samples after which the envelope is negligible (< 1e-4 of its peak).
+    fn length(&self) -> usize {
+        (8.0 * self.rise_samples + 9.2 * self.tail_samples).ceil() as usize
+    }
+}
+
+/// The floor path that makes the second ("reverb") packet.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FloorPath {
+    /// H: the one-way extra range is √(ρ² + H²) − ρ (0.69 m fits 0.42 m at 0.5 m and 0.26 m at 1 m).
+    pub height_m: f64,
+    /// Strength of the floor path before its elevation loss.
+    pub coefficient: f64,
+    /// Width of the elevation loss exp(−(elevation/width)²), degrees.
+    pub elevation_width_deg: f64,
+    /// Cap on the floor/direct ratio (beyond the fitted range).
+    pub max_ratio: f64,
+}
+
+impl FloorPath {
+    /// (extra one-way range in m, amplitude ratio to the direct path) at one-way range ρ.
+    pub fn at(&self, rho: f64) -> (f64, f64) {
+        let rho = rho.max(1e-3);
+        let via = rho.hypot(self.height_m);
+        let elevation = self.height_m.atan2(rho).to_degrees();
+        let spreading = (rho / via).powf(1.5);
+        let ratio = self.coefficient * spreading * (-(elevation / self.elevation_width_deg).powi(2)).exp();
+        (via - rho, ratio.min(self.max_ratio))
+    }
+}
+
+/// Gains of the emitter beam and the two ears, in dB, as functions of azimuth.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Directivity {
+    /// Each ear's axis, degrees to its own side (left ear +, right ear −).
+    pub ear_axis_deg: f64,
+    /// An ear's loss 45° off its axis, dB.
+    pub ear_loss_db: f64,
+    /// The emitter's loss at ±45°, dB.
+    pub emitter_loss_db: f64,
+    /// Distance between the ears, m.
+    pub ear_spacing_m: f64,
+}
+
+impl Directivity {
+    /// Two-way gain (emitter × ear), dB, normalised to 0 dB straight ahead.
+    pub fn gain_db(&self, azimuth_deg: f64, left_ear: bool) -> f64 {
+        let axis = if left_ear {
+            self.ear_axis_deg
+        } else {
+            -self.ear_axis_deg
+        };
+        let q = |a: f64| (a / 45.0).powi(2);
+        -self.emitter_loss_db * q(azimuth_deg) - self.ear_loss_db * (q(azimuth_deg - axis) - q(axis))
+    }
+
+    /// The same as a linear amplitude factor.
+    pub fn gain(&self, azimuth_deg: f64, left_ear: bool) -> f64 {
+        10f64.powf(self.gain_db(azimuth_deg, left_ear) / 20.0)
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoleModel {
+    pub radius_m: f64,
+    /// Amplitude of the gamma peak at ρ = 1 m.
+    pub amplitude: f64,
+    pub spreading_exponent: f64,
+    /// Relative sd of the amplitude between repeats.
+    pub amplitude_sd: f64,
+    /// Sd of the arrival time between repeats, samples (small movements of the set-up).
+    pub timing_sd_samples: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantModel {
+    pub leaves: usize,
+    /// Mean amplitude of a leaf's gamma peak at ρ = 1 m (Rayleigh-distributed per leaf).
+    pub amplitude: f64,
+    pub spreading_exponent: f64,
+    /// Depth of the nearest leaves relative to the plant's centre (negative = nearer), m.
+    pub front_m: f64,
+    /// Mean extra depth of a leaf behind the front (exponential), m.
+    pub depth_m: f64,
+    /// Half-width of the foliage across the line of sight and vertically, m.
+    pub half_width_m: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseModel {
+    /// Standard deviation of the recorded noise.
+    pub sd: f64,
+    /// AR(2) coefficients: x[n] = a1·x[n−1] + a2·x[n−2] + e[n].
+    pub ar: [f64; 2],
+}
+
+impl NoiseModel {
+    /// Add AR(2) noise of standard deviation `sd` to `out` (after a 200-sample burn-in, so
+    /// the process is stationary from the first sample).
+    pub fn add_to(&self, rng: &mut Rng, out: &mut [f64]) {
+        let [a1, a2] = self.ar;
+        // Stationary variance of the AR(2) process per unit innovation variance.
+        let var = (1.0 - a2) / ((1.0 + a2) * ((1.0 - a2).powi(2) - a1 * a1));
+        let scale = if var.is_finite() && var > 0.0 { self.sd / var.sqrt() } else { 0.0 };
+        let (mut x1, mut x2) = (0.0, 0.0);
+        for i in 0..200 + out.len() {
+            let x = a1 * x1 + a2 * x2 + normal(rng);
+            (x2, x1) = (x1, x);
+            if i >= 200 {
+                out[i - 200] += scale * x;
+            }
+        }
+    }
+}
+
+/// Every constant of the generator. Defaults are the calibrated values.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProceduralConfig {
+    pub seed: u64,
+    /// Repeats per cell (the paper: five measurements per combination).
+    pub repeats: usize,
+    pub carrier_hz: f64,
+    pub emission_onset_sample: f64,
+    pub emission_amplitude: f64,
+    /// Relative sd of the emission amplitude between repeats.
+    pub emission_jitter: f64,
+    pub emission_pulse: PulseShape,
+    pub echo_pulse: PulseShape,
+    /// The acoustic centre of the head lies this far in front of the distance reference, m.
+    pub range_offset_m: f64,
+    pub absorption_db_per_m: f64,
+    pub pole: PoleModel,
+    pub plant: PlantModel,
+    pub floor: FloorPath,
+    pub directivity: Directivity,
+    pub noise: NoiseModel,
+    /// Static reflections of the head's mount and the room (one-way range m, amplitude).
+    pub clutter: Vec<(f64, f64)>,
+}
+
+impl Default for ProceduralConfig {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            repeats: 5,
+            carrier_hz: 40_200.0,
+            emission_onset_sample: 60.0,
+            emission_amplitude: 880.0,
+            emission_jitter: 0.003,
+            emission_pulse: PulseShape {
+                rise_samples: 83.0,
+                shape: 4.3,
+                tail_ratio: 0.45,
+                tail_samples: 150.0,
+            },
+            echo_pulse: PulseShape {
+                rise_samples: 71.0,
+                shape: 5.3,
+                tail_ratio: 1.35,
+                tail_samples: 135.0,
+            },
+            range_offset_m: 0.10,
+            absorption_db_per_m: 1.31,
+            pole: PoleModel {
+                radius_m: 0.05,
+                amplitude: 57.2,
+                spreading_exponent: 1.17,
+                amplitude_sd: 0.05,
+                timing_sd_samples: 2.0,
+            },
+            plant: PlantModel {
+                leaves: 60,
+                amplitude: 8.0,
+                spreading_exponent: 2.0,
+                front_m: -0.17,
+                depth_m: 0.15,
+                half_width_m: 0.25,
+            },
+            floor: FloorPath {
+                height_m: 0.69,
+                coefficient: 1.42,
+                elevation_width_deg: 50.7,
+                max_ratio: 0.7,
+            },
+            directivity: Directivity {
+                ear_axis_deg: 30.0,
+                ear_loss_db: 5.0,
+                emitter_loss_db: 6.0,
+                ear_spacing_m: 0.02,
+            },
+            noise: NoiseModel {
+                sd: 0.62,
+                ar: [0.994, -0.713],
+            },
+            clutter: vec![(0.235, 28.0), (2.05, 4.0), (2.17, 3.0), (2.95, 3.5)],
+        }
+    }
+}
+
+/// One reflection as a microphone receives it.
+#[derive(Clone, Copy, Debug)]
+struct Arrival {
+    onset_sample: f64,
+    amplitude: f64,
+    phase: f64,
+}
+
+/// A leaf of a plant: offsets from the plant's centre (depth, across, up) and its strength.
+#[derive(Clone, Copy, Debug)]
+struct Leaf {
+    depth_m: f64,
+    across_m: f64,
+    up_m: f64,
+    strength: f64,
+    phase: f64,
+}
+
+/// The procedural echo source.
+pub struct ProceduralSource {
+    config: ProceduralConfig,
+    grid: BankGrid,
+    tree: SeedTree,
+    /// e^{iω} per sample, for rendering carriers by rotation.
+    step: (f64, f64),
+}
+
+impl ProceduralSource {
+    pub fn new(config: ProceduralConfig) -> Self {
+        Self::with_grid(config, BankGrid::reference())
+    }
+
+    pub fn with_grid(config: ProceduralConfig, grid: BankGrid) -> Self {
+        let w = 2.0 * PI * config.carrier_hz / SAMPLE_RATE_HZ;
+        let tree = SeedTree::new(config.seed).child("procedural-bank");
+        Self {
+            config,
+            grid,
+            tree,
+            step: (w.cos(), w.sin()),
+        }
+    }
+
+    pub fn config(&self) -> &ProceduralConfig {
+        &self.config
+    }
+
+    /// Add one pulse to a recording: envelope × carrier, starting at a fractional sample.
+    fn render(&self, shape: &PulseShape, arrival: Arrival, out: &mut [f64]) {
+        if arrival.amplitude == 0.0 || !arrival.onset_sample.is_finite() {
+            return;
+        }
+        let first = arrival.onset_sample.ceil().max(0.0) as usize;
+        let last = (arrival.onset_sample + shape.length() as f64).min(out.len() as f64) as usize;
+        if first >= last {
+            return;
+        }
+        // sin(ω(n − onset) + φ) by rotating a phasor one sample at a time.
+        let w = 2.0 * PI * self.config.carrier_hz / SAMPLE_RATE_HZ;
+        let start_phase = w * (first as f64 - arrival.onset_sample) + arrival.phase;
+        let (mut c, mut s) = (start_phase.cos(), start_phase.sin());
+        let (dc, ds) = self.step;
+        for (k, v) in out[first..last].iter_mut().enumerate() {
+            let t = (first + k) as f64 - arrival.onset_sample;
+            *v += arrival.amplitude * shape.envelope(t) * s;
+            (c, s) = (c * dc - s * ds, s * dc + c * ds);
+        }
+    }
+
+    fn absorption(&self, rho: f64) -> f64 {
+        10f64.powf(-self.config.absorption_db_per_m * 2.0 * rho / 20.0)
+    }
+
+    fn onset_of(&self, rho: f64) -> f64 {
+        self.config.emission_onset_sample + rho / METRES_PER_SAMPLE
+    }
+
+    /// The leaves of the plant seen in repeat `row` (the same plant at every distance and
+    /// azimuth; the repeats are different orientations of it).
+    fn leaves(&self, row: usize) -> Vec<Leaf> {
+        let p = &self.config.plant;
+        let mut rng = self.tree.child("plant").index(row as u64).rng();
+        (0..p.leaves)
+            .map(|_| {
+                let exp: f64 = -rng.gen::<f64>().max(1e-12).ln();
+                let rayleigh = (-2.0 * rng.gen::<f64>().max(1e-12).ln()).sqrt() / (PI / 2.0).sqrt();
+                Leaf {
+                    depth_m: p.front_m + p.depth_m * exp,
+                    across_m: rng.gen_range(-p.half_width_m..=p.half_width_m),
+                    up_m: rng.gen_range(-p.half_width_m..=p.half_width_m),
+                    strength: rayleigh,
+                    phase: rng.gen_range(0.0..2.0 * PI),
+                }
+            })
+            .collect()
+    }
+
+    /// The reflections of the object of `cell` at one ear (direct and floor paths).
+    fn arrivals(&self, cell: CellId, row: usize, left_ear: bool, out: &mut Vec<Arrival>) {
+        let c = &self.config;
+        let az = (cell.azimuth_deg as f64).to_radians();
+        let (dir, across) = ((az.cos(), az.sin()), (-az.sin(), az.cos()));
+        let ear_y = if left_ear {
+            0.5 * c.directivity.ear_spacing_m
+        } else {
+            -0.5 * c.directivity.ear_spacing_m
+        };
+        // One-way range of a point: half the emitter→point→ear path, minus the head offset.
+        let range_of = |x: f64, y: f64, z: f64| {
+            let out_path = (x * x + y * y + z * z).sqrt();
+            let in_path = (x * x + (y - ear_y) * (y - ear_y) + z * z).sqrt();
+            0.5 * (out_path + in_path) - c.range_offset_m
+        };
+        let mut push = |rho: f64, strength: f64, exponent: f64, phase: f64, azimuth_deg: f64, jitter: f64| {
+            if rho <= 0.0 {
+                return;
+            }
+            let amplitude =
+                strength * rho.powf(-exponent) * self.absorption(rho) * c.directivity.gain(azimuth_deg, left_ear);
+            let onset = self.onset_of(rho) + jitter;
+            out.push(Arrival {
+                onset_sample: onset,
+                amplitude,
+                phase,
+            });
+            let (extra, ratio) = c.floor.at(rho);
+            out.push(Arrival {
+                onset_sample: onset + extra / METRES_PER_SAMPLE,
+                amplitude: amplitude * ratio,
+                phase,
+            });
+        };
+        match cell.class {
+            EchoClass::Background => {}
+            EchoClass::Pole => {
+                let mut rng = self
+                    .tree
+                    .child("pole")
+                    .index((cell.distance_m * 100.0).round() as u64)
+                    .index(az_key(cell))
+                    .index(row as u64)
+                    .rng();
+                let jitter = c.pole.timing_sd_samples * normal(&mut rng);
+                let strength = c.pole.amplitude * (1.0 + c.pole.amplitude_sd * normal(&mut rng));
+                let (x, y) = (cell.distance_m * dir.0, cell.distance_m * dir.1);
+                let rho = range_of(x, y, 0.0) - c.pole.radius_m;
+                push(
+                    rho,
+                    strength,
+                    c.pole.spreading_exponent,
+                    0.0,
+                    cell.azimuth_deg as f64,
+                    jitter,
+                );
+            }
+            EchoClass::Plant => {
+                for leaf in self.leaves(row) {
+                    let r = cell.distance_m + leaf.depth_m;
+                    let (x, y) = (
+                        r * dir.0 + leaf.across_m * across.0,
+                        r * dir.1 + leaf.across_m * across.1,
+                    );
+                    let rho = range_of(x, y, leaf.up_m);
+                    let azimuth_deg = y.atan2(x).to_degrees();
+                    push(
+                        rho,
+                        c.plant.amplitude * leaf.strength,
+                        c.plant.spreading_exponent,
+                        leaf.phase,
+                        azimuth_deg,
+                        0.0,
+                    );
+                }
+            }
+        }
+    }
+
+    /// One full recording.
+    pub fn recording(&self, cell: CellId, row: usize, left_ear: bool) -> Vec<f64> {
+        let c = &self.config;
+        let mut out = vec![0.0; SAMPLES];
+        let ear = if left_ear { 0 } else { 1 };
+        let mut rng = self
+            .tree
+            .child("recording")
+            .child(&cell.class.to_string())
+            .index((cell.distance_m * 100.0).round() as u64)
+            .index(az_key(cell))
+            .index(row as u64)
+            .index(ear)
+            .rng();
+        let emission_gain = 1.0 + c.emission_jitter * normal(&mut rng);
+        let emission = Arrival {
+            onset_sample: c.emission_onset_sample,
+            amplitude: c.emission_amplitude * emission_gain,
+            phase: 0.0,
+        };
+        self.render(&c.emission_pulse, emission, &mut out);
+        for &(range_m, amplitude) in &c.clutter {
+            self.render(
+                &c.echo_pulse,
+                Arrival {
+                    onset_sample: self.onset_of(range_m),
+                    amplitude,
+                    phase: 1.0,
+                },
+                &mut out,
+            );
+        }
+        let mut arrivals = Vec::new();
+        self.arrivals(cell, row, left_ear, &mut arrivals);
+        for a in arrivals {
+            self.render(&c.echo_pulse, a, &mut out);
+        }
+        c.noise.add_to(&mut rng, &mut out);
+        out
+    }
+}
+
+fn az_key(cell: CellId) -> u64 {
+    (cell.azimuth_deg + 1000) as u64
+}
+
+fn normal(rng: &mut Rng) -> f64 {
+    StandardNormal.sample(rng)
+}
+
+impl EchoSource for ProceduralSource {
+    fn describe(&self) -> String {
+        format!("procedural(seed {})", self.config.seed)
+    }
+
+    fn grid(&self) -> &BankGrid {
+        &self.grid
+    }
+
+    fn recordings(&self, cell: CellId) -> Result<CellRecordings, BankError> {
+        if self.grid.index(cell).is_none() {
+            return Err(BankError::OffGrid { cell: cell.to_string() });
+        }
+        let rows = self.config.repeats.max(1);
+        let matrix = |left: bool| {
+            let data = (0..rows).flat_map(|r| self.recording(cell, r, left)).collect();
+            Matrix {
+                rows,
+                columns: SAMPLES,
+                data,
+            }
+        };
+        Ok(CellRecordings {
+            left: matrix(true),
+            right: matrix(false),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recordings_are_a_pure_function_of_seed_and_cell() {
+        let source = ProceduralSource::new(ProceduralConfig::default());
+        let cell = CellId {
+            class: EchoClass::Pole,
+            distance_m: 1.0,
+            azimuth_deg: 10,
+        };
+        assert_eq!(source.recording(cell, 2, true), source.recording(cell, 2, true));
+        assert_ne!(source.recording(cell, 2, true), source.recording(cell, 3, true));
+        let other = ProceduralSource::new(ProceduralConfig {
+            seed: 2,
+            ..ProceduralConfig::default()
+        });
+        assert_ne!(source.recording(cell, 2, true), other.recording(cell, 2, true));
+    }
+
+    #[test]
+    fn a_pole_on_the_left_is_louder_in_the_left_ear() {
+        let source = ProceduralSource::new(ProceduralConfig::default());
+        let cell = CellId {
+            class: EchoClass::Pole,
+            distance_m: 1.0,
+            azimuth_deg: 20,
+        };
+        let energy = |left: bool| {
+            source.recording(cell, 0, left)[1400..2000]
+                .iter()
+                .map(|v| v * v)
+                .sum::<f64>()
+        };
+        assert!(energy(true) > 2.0 * energy(false));
+        let d = source.config().directivity;
+        assert!(d.gain_db(0.0, true).abs() < 1e-12 && d.gain_db(0.0, false).abs() < 1e-12);
+        assert!((d.gain_db(20.0, true) - d.gain_db(-20.0, false)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_floor_path_matches_the_measured_second_packet() {
+        // Measured: ≈0.42 m after the main packet at 0.5 m, ≈0.26 m at 1 m (ρ ≈ r − 0.15).
+        let f = ProceduralConfig::default().floor;
+        assert!((f.at(0.35).0 - 0.42).abs() < 0.03);
+        assert!((f.at(0.85).0 - 0.25).abs() < 0.03);
+        assert!(f.at(0.35).1 < 0.15 && f.at(0.85).1 > 0.4);
+    }
+}
