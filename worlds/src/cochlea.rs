@@ -35,7 +35,14 @@ pub struct CochleaConfig {
 
 impl Default for CochleaConfig {
     fn default() -> Self {
-        Self { centre_hz: 40_000.0, exponent: 0.4, block_samples: 125, quiet_threshold: 0.75, normaliser: 5.73, bins: 50 }
+        Self {
+            centre_hz: 40_000.0,
+            exponent: 0.4,
+            block_samples: 125,
+            quiet_threshold: 0.75,
+            normaliser: 5.73,
+            bins: 50,
+        }
     }
 }
 
@@ -75,7 +82,8 @@ impl Cochlea {
         in_r[..n].copy_from_slice(&right[..n]);
         BANDPASS4_20_80K.filter_pair(&mut in_l[..n], &mut in_r[..n]);
         let [out_l, out_r] = &mut self.output;
-        self.gammatone.filter_pair(&in_l[..n], &in_r[..n], &mut out_l[..n], &mut out_r[..n]);
+        self.gammatone
+            .filter_pair(&in_l[..n], &in_r[..n], &mut out_l[..n], &mut out_r[..n]);
         let e = self.config.exponent;
         for v in out_l[..n].iter_mut().chain(out_r[..n].iter_mut()) {
             *v = compress(*v, e);

@@ -36,7 +36,9 @@ impl Gammatone {
         let r = (-2.0 * PI * bw / sample_rate_hz).exp();
         let k = 2.0 * (2.0 * PI * bw).powi(4) / 6.0 / sample_rate_hz / sample_rate_hz.powi(3);
         let theta = 2.0 * PI * centre_hz / sample_rate_hz;
-        let phasor = (0..samples).map(|n| ((theta * n as f64).cos(), (theta * n as f64).sin())).collect();
+        let phasor = (0..samples)
+            .map(|n| ((theta * n as f64).cos(), (theta * n as f64).sin()))
+            .collect();
         Self { r, k, phasor }
     }
 
@@ -54,7 +56,12 @@ impl Gammatone {
     /// Filter both ears: `left`/`right` in, `out_left`/`out_right` out (same lengths, at most
     /// the `samples` given at construction; longer inputs are filtered up to that length).
     pub fn filter_pair(&self, left: &[f64], right: &[f64], out_left: &mut [f64], out_right: &mut [f64]) {
-        let n = left.len().min(right.len()).min(out_left.len()).min(out_right.len()).min(self.phasor.len());
+        let n = left
+            .len()
+            .min(right.len())
+            .min(out_left.len())
+            .min(out_right.len())
+            .min(self.phasor.len());
         let r = self.r;
         let (r2, r3) = (r * r, r * r * r);
         // Lanes: [left re, left im, right re, right im].

@@ -44,7 +44,10 @@ pub struct Matrix {
 
 impl Matrix {
     pub fn row(&self, i: usize) -> Option<&[f64]> {
-        (i < self.rows).then(|| &self.data[i * self.columns..(i + 1) * self.columns])
+        if i >= self.rows {
+            return None;
+        }
+        self.data.get(i * self.columns..(i + 1) * self.columns)
     }
 
     /// Refuse NaN and infinities, naming the first one.
@@ -79,7 +82,9 @@ pub fn parse(bytes: &[u8]) -> Result<Matrix, NpyError> {
         return Err(NpyError::NotNumpy);
     }
     let take = |range: std::ops::Range<usize>| {
-        bytes.get(range.clone()).ok_or_else(|| NpyError::Truncated(format!("{} bytes, header needs {}", bytes.len(), range.end)))
+        bytes
+            .get(range.clone())
+            .ok_or_else(|| NpyError::Truncated(format!("{} bytes, header needs {}", bytes.len(), range.end)))
     };
     let version = take(6..8)?;
     let (header_len, header_start) = match (version[0], version[1]) {
@@ -93,7 +98,9 @@ pub fn parse(bytes: &[u8]) -> Result<Matrix, NpyError> {
         }
         (major, minor) => return Err(NpyError::Version(major, minor)),
     };
-    let header_end = header_start.checked_add(header_len).ok_or_else(|| NpyError::Header("length overflows".into()))?;
+    let header_end = header_start
+        .checked_add(header_len)
+        .ok_or_else(|| NpyError::Header("length overflows".into()))?;
     let header = take(header_start..header_end)?;
     let header = std::str::from_utf8(header).map_err(|_| NpyError::Header("not text".into()))?;
     let (descr, fortran, shape) = parse_header(header)?;
@@ -108,8 +115,12 @@ pub fn parse(bytes: &[u8]) -> Result<Matrix, NpyError> {
         [r, c] => (*r, *c),
         _ => return Err(NpyError::Dimensions(shape)),
     };
-    let count = rows.checked_mul(columns).ok_or_else(|| NpyError::Header(format!("shape {shape:?} overflows")))?;
-    let data_bytes = count.checked_mul(8).ok_or_else(|| NpyError::Header(format!("shape {shape:?} overflows")))?;
+    let count = rows
+        .checked_mul(columns)
+        .ok_or_else(|| NpyError::Header(format!("shape {shape:?} overflows")))?;
+    let data_bytes = count
+        .checked_mul(8)
+        .ok_or_else(|| NpyError::Header(format!("shape {shape:?} overflows")))?;
     let body = &bytes[header_end..];
     if body.len() != data_bytes {
         return Err(NpyError::Truncated(format!(
@@ -117,7 +128,10 @@ pub fn parse(bytes: &[u8]) -> Result<Matrix, NpyError> {
             body.len()
         )));
     }
-    let data = body.chunks_exact(8).map(|c| f64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]])).collect();
+    let data = body
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]))
+        .collect();
     Ok(Matrix { rows, columns, data })
 }
 
@@ -125,11 +139,18 @@ pub fn parse(bytes: &[u8]) -> Result<Matrix, NpyError> {
 /// `{'descr': '<f8', 'fortran_order': False, 'shape': (25, 7000), }`.
 fn parse_header(header: &str) -> Result<(String, bool, Vec<usize>), NpyError> {
     let bad = |why: &str| NpyError::Header(format!("{why} in {:?}", header.chars().take(120).collect::<String>()));
-    let inner = header.trim().strip_prefix('{').and_then(|h| h.trim_end().strip_suffix('}')).ok_or_else(|| bad("no dictionary"))?;
+    let inner = header
+        .trim()
+        .strip_prefix('{')
+        .and_then(|h| h.trim_end().strip_suffix('}'))
+        .ok_or_else(|| bad("no dictionary"))?;
     let value_of = |key: &str| -> Result<&str, NpyError> {
         let quoted = format!("'{key}'");
         let at = inner.find(&quoted).ok_or_else(|| bad(&format!("no key {quoted}")))?;
-        let rest = inner[at + quoted.len()..].trim_start().strip_prefix(':').ok_or_else(|| bad("no ':'"))?;
+        let rest = inner[at + quoted.len()..]
+            .trim_start()
+            .strip_prefix(':')
+            .ok_or_else(|| bad("no ':'"))?;
         Ok(rest.trim_start())
     };
     let descr_raw = value_of("descr")?;
@@ -147,7 +168,11 @@ fn parse_header(header: &str) -> Result<(String, bool, Vec<usize>), NpyError> {
         return Err(bad("fortran_order is not a boolean"));
     };
     let shape_raw = value_of("shape")?;
-    let tuple = shape_raw.strip_prefix('(').and_then(|s| s.split_once(')')).map(|(t, _)| t).ok_or_else(|| bad("shape is not a tuple"))?;
+    let tuple = shape_raw
+        .strip_prefix('(')
+        .and_then(|s| s.split_once(')'))
+        .map(|(t, _)| t)
+        .ok_or_else(|| bad("shape is not a tuple"))?;
     let shape = tuple
         .split(',')
         .map(str::trim)
@@ -158,8 +183,12 @@ fn parse_header(header: &str) -> Result<(String, bool, Vec<usize>), NpyError> {
 }
 
 /// Serialise a matrix as a version-1.0 `.npy` (a one-row matrix is written as 2-D too).
+/// Only the first rows × columns values are written, so the file always parses back.
 pub fn to_bytes(m: &Matrix) -> Vec<u8> {
-    let mut header = format!("{{'descr': '<f8', 'fortran_order': False, 'shape': ({}, {}), }}", m.rows, m.columns);
+    let mut header = format!(
+        "{{'descr': '<f8', 'fortran_order': False, 'shape': ({}, {}), }}",
+        m.rows, m.columns
+    );
     // Pad so that magic + version + length + header is a multiple of 64, ending in '\n'.
     let unpadded = 10 + header.len() + 1;
     header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
@@ -168,8 +197,9 @@ pub fn to_bytes(m: &Matrix) -> Vec<u8> {
     out.extend_from_slice(b"\x93NUMPY\x01\x00");
     out.extend_from_slice(&(header.len() as u16).to_le_bytes());
     out.extend_from_slice(header.as_bytes());
-    for v in &m.data {
-        out.extend_from_slice(&v.to_le_bytes());
+    let count = m.rows.saturating_mul(m.columns);
+    for i in 0..count {
+        out.extend_from_slice(&m.data.get(i).copied().unwrap_or(0.0).to_le_bytes());
     }
     out
 }
@@ -195,14 +225,18 @@ mod tests {
     use super::*;
 
     fn sample() -> Matrix {
-        Matrix { rows: 2, columns: 3, data: vec![1.0, -2.5, 3.25, 0.0, 1e-300, -7.0] }
+        Matrix {
+            rows: 2,
+            columns: 3,
+            data: vec![1.0, -2.5, 3.25, 0.0, 1e-300, -7.0],
+        }
     }
 
     #[test]
     fn round_trip() {
         let m = sample();
         let bytes = to_bytes(&m);
-        assert_eq!(bytes.len() % 64, (8 * 6) % 64);
+        assert_eq!((bytes.len() - 6 * 8) % 64, 0, "the header is padded to 64 bytes");
         assert_eq!(parse(&bytes).unwrap(), m);
     }
 
@@ -212,10 +246,14 @@ mod tests {
         assert_eq!(parse(b"PK\x03\x04 zip"), Err(NpyError::NotNumpy));
         assert!(matches!(parse(&good[..good.len() - 3]), Err(NpyError::Truncated(_))));
         assert!(matches!(parse(&good[..20]), Err(NpyError::Truncated(_))));
-        let f4 = String::from_utf8_lossy(&good).replace("<f8", "<f4").into_bytes();
-        assert_eq!(parse(&f4), Err(NpyError::Dtype("<f4".into())));
-        let fortran = String::from_utf8_lossy(&good).replace("False", "True ").into_bytes();
-        assert_eq!(parse(&fortran), Err(NpyError::FortranOrder));
+        let replace = |from: &[u8], to: &[u8]| {
+            let mut b = good.clone();
+            let at = b.windows(from.len()).position(|w| w == from).unwrap();
+            b[at..at + to.len()].copy_from_slice(to);
+            b
+        };
+        assert_eq!(parse(&replace(b"<f8", b"<f4")), Err(NpyError::Dtype("<f4".into())));
+        assert_eq!(parse(&replace(b"False", b"True ")), Err(NpyError::FortranOrder));
         let mut v9 = good.clone();
         v9[6] = 9;
         assert_eq!(parse(&v9), Err(NpyError::Version(9, 0)));
@@ -227,6 +265,9 @@ mod tests {
         assert!(m.require_shape(None, Some(3)).is_ok());
         assert!(matches!(m.require_shape(None, Some(7000)), Err(NpyError::Shape { .. })));
         m.data[4] = f64::NAN;
-        assert!(matches!(m.require_finite(), Err(NpyError::NonFinite { row: 1, column: 1, .. })));
+        assert!(matches!(
+            m.require_finite(),
+            Err(NpyError::NonFinite { row: 1, column: 1, .. })
+        ));
     }
 }

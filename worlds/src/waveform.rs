@@ -37,7 +37,10 @@ pub struct BinauralWaveform {
 
 impl BinauralWaveform {
     pub fn zeros() -> Self {
-        Self { left: vec![0.0; SAMPLES], right: vec![0.0; SAMPLES] }
+        Self {
+            left: vec![0.0; SAMPLES],
+            right: vec![0.0; SAMPLES],
+        }
     }
 
     pub fn clear(&mut self) {

@@ -8,7 +8,9 @@ use brooks_worlds::npy::{self, Matrix};
 use std::path::PathBuf;
 
 fn fixture(name: &str) -> Matrix {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/synthetic").join(name);
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/fixtures/synthetic")
+        .join(name);
     npy::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
@@ -51,7 +53,9 @@ fn each_stage_matches_scipy_on_echo_like_inputs() {
         let mut s = x.to_vec();
         BANDPASS2_20_80K.filter(&mut s);
         let e_bp2 = relative_error(&s, bp2.row(row).unwrap());
-        println!("row {row}: band-pass 4 {e_bp4:.1e}, gammatone {e_gt:.1e}, envelope {e_env:.1e}, band-pass 2 {e_bp2:.1e}");
+        println!(
+            "row {row}: band-pass 4 {e_bp4:.1e}, gammatone {e_gt:.1e}, envelope {e_env:.1e}, band-pass 2 {e_bp2:.1e}"
+        );
         assert!(e_bp4 < 1e-10 && e_bp2 < 1e-10, "band-passes: {e_bp4} {e_bp2}");
         assert!(e_gt < 1e-8, "gammatone: {e_gt}");
         assert!(e_env < 1e-8, "envelope: {e_env}");

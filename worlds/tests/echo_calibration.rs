@@ -18,7 +18,10 @@ fn echoes_dir() -> Option<PathBuf> {
     if dir.is_dir() {
         Some(dir)
     } else {
-        eprintln!("SKIPPED: the measured echoes are not at {} (CI always has them)", dir.display());
+        eprintln!(
+            "SKIPPED: the measured echoes are not at {} (CI always has them)",
+            dir.display()
+        );
         None
     }
 }
@@ -52,15 +55,18 @@ fn amplitude(m: &Matrix) -> Vec<f64> {
 fn figures(m: &Matrix, emission: Option<&[f64]>, cochlea: &mut Cochlea) -> Figures {
     let a = amplitude(m);
     let peak = a[600..].iter().cloned().fold(0.0, f64::max);
-    let after_emission =
-        emission.map_or(400, |e| (400..1000).rev().find(|&n| e[n] >= 0.25 * peak).map_or(400, |n| n + 1));
+    let after_emission = emission.map_or(400, |e| {
+        (400..1000).rev().find(|&n| e[n] >= 0.25 * peak).map_or(400, |n| n + 1)
+    });
     let onset_sample = (after_emission..a.len()).find(|&n| a[n] >= 0.25 * peak).unwrap_or(0);
     let spread_samples = a[onset_sample..].iter().filter(|v| **v > 0.2 * peak).count();
     // Noise floor: the median over 250-sample blocks of 5500–7000 (after every echo has
     // decayed) of the blocks' sd, robust to the room's weak static echoes.
     let mut block_sd: Vec<f64> = (22..28)
         .map(|b| {
-            let block: Vec<f64> = (0..m.rows).flat_map(|r| m.row(r).unwrap()[b * 250..(b + 1) * 250].to_vec()).collect();
+            let block: Vec<f64> = (0..m.rows)
+                .flat_map(|r| m.row(r).unwrap()[b * 250..(b + 1) * 250].to_vec())
+                .collect();
             let mean = block.iter().sum::<f64>() / block.len() as f64;
             (block.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / block.len() as f64).sqrt()
         })
@@ -74,7 +80,13 @@ fn figures(m: &Matrix, emission: Option<&[f64]>, cochlea: &mut Cochlea) -> Figur
             *acc += v / m.rows as f64;
         }
     }
-    Figures { onset_sample, peak, spread_samples, noise_sd, envelope }
+    Figures {
+        onset_sample,
+        peak,
+        spread_samples,
+        noise_sd,
+        envelope,
+    }
 }
 
 /// First bin (≥ 4) whose mean envelope exceeds the emission-only envelope by 0.5.
@@ -87,18 +99,32 @@ fn left(m: &brooks_worlds::echo_bank::CellRecordings) -> Matrix {
 }
 
 fn synthetic(source: &ProceduralSource, class: EchoClass, distance_m: f64) -> Matrix {
-    left(&source.recordings(CellId { class, distance_m, azimuth_deg: 0 }).unwrap())
+    left(
+        &source
+            .recordings(CellId {
+                class,
+                distance_m,
+                azimuth_deg: 0,
+            })
+            .unwrap(),
+    )
 }
 
 #[test]
 fn the_procedural_bank_matches_the_measured_echoes() {
     let Some(dir) = echoes_dir() else { return };
-    let source = ProceduralSource::new(ProceduralConfig { repeats: 25, ..ProceduralConfig::default() });
+    let source = ProceduralSource::new(ProceduralConfig {
+        repeats: 25,
+        ..ProceduralConfig::default()
+    });
     let mut cochlea = Cochlea::default();
     let background = left(&source.recordings(CellId::background(0)).unwrap());
     let emission_amplitude = amplitude(&background);
     let emission = figures(&background, None, &mut cochlea).envelope;
-    println!("{:<14} {:>13} {:>13} {:>13} {:>11} {:>9} {:>11} {:>9}", "", "onset sample", "peak", "spread", "noise sd", "onset bin", "peak env", "env rms");
+    println!(
+        "{:<14} {:>13} {:>13} {:>13} {:>11} {:>9} {:>11} {:>9}",
+        "", "onset sample", "peak", "spread", "noise sd", "onset bin", "peak env", "env rms"
+    );
     for (file, class, distance) in [
         ("pole-0.5m.npy", EchoClass::Pole, 0.5),
         ("pole-1m.npy", EchoClass::Pole, 1.0),
@@ -107,24 +133,55 @@ fn the_procedural_bank_matches_the_measured_echoes() {
     ] {
         let real = npy::read(&dir.join(file)).unwrap();
         let fr = figures(&real, Some(&emission_amplitude), &mut cochlea);
-        let fs = figures(&synthetic(&source, class, distance), Some(&emission_amplitude), &mut cochlea);
+        let fs = figures(
+            &synthetic(&source, class, distance),
+            Some(&emission_amplitude),
+            &mut cochlea,
+        );
         let (br, bs) = (onset_bin(&fr.envelope, &emission), onset_bin(&fs.envelope, &emission));
         let first = br.unwrap_or(4);
         let peak_env = |e: &[f64]| e[first..].iter().cloned().fold(0.0, f64::max);
-        let rms = (fr.envelope[4..40].iter().zip(&fs.envelope[4..40]).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / 36.0).sqrt();
+        let rms = (fr.envelope[4..40]
+            .iter()
+            .zip(&fs.envelope[4..40])
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            / 36.0)
+            .sqrt();
         println!(
             "{file:<14} {:>6} /{:>6} {:>6.0} /{:>6.0} {:>6} /{:>6} {:>5.2} /{:>5.2} {:>4?}/{:>4?} {:>5.2}/{:>5.2} {:>9.2}",
             fr.onset_sample, fs.onset_sample, fr.peak, fs.peak, fr.spread_samples, fs.spread_samples, fr.noise_sd, fs.noise_sd,
             br, bs, peak_env(&fr.envelope), peak_env(&fs.envelope), rms
         );
-        println!("    real  envelope {:?}", fr.envelope[..30].iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>());
-        println!("    synth envelope {:?}", fs.envelope[..30].iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>());
+        println!(
+            "    real  envelope {:?}",
+            fr.envelope[..30]
+                .iter()
+                .map(|v| (v * 100.0).round() / 100.0)
+                .collect::<Vec<_>>()
+        );
+        println!(
+            "    synth envelope {:?}",
+            fs.envelope[..30]
+                .iter()
+                .map(|v| (v * 100.0).round() / 100.0)
+                .collect::<Vec<_>>()
+        );
         assert!(fr.onset_sample.abs_diff(fs.onset_sample) <= 40, "{file}: onset");
         assert!((fs.peak / fr.peak - 1.0).abs() < 0.3, "{file}: peak");
-        assert!((fs.spread_samples as f64 / fr.spread_samples as f64 - 1.0).abs() < 0.4, "{file}: spread");
+        assert!(
+            (fs.spread_samples as f64 / fr.spread_samples as f64 - 1.0).abs() < 0.4,
+            "{file}: spread"
+        );
         assert!((fs.noise_sd / fr.noise_sd - 1.0).abs() < 0.3, "{file}: noise floor");
-        assert!(br.zip(bs).is_some_and(|(a, b)| a.abs_diff(b) <= 1), "{file}: onset bin {br:?} vs {bs:?}");
-        assert!((peak_env(&fs.envelope) / peak_env(&fr.envelope) - 1.0).abs() < 0.2, "{file}: envelope peak");
+        assert!(
+            br.zip(bs).is_some_and(|(a, b)| a.abs_diff(b) <= 1),
+            "{file}: onset bin {br:?} vs {bs:?}"
+        );
+        assert!(
+            (peak_env(&fs.envelope) / peak_env(&fr.envelope) - 1.0).abs() < 0.2,
+            "{file}: envelope peak"
+        );
         assert!(rms < 0.35, "{file}: envelope rms difference {rms}");
     }
 }
@@ -132,26 +189,51 @@ fn the_procedural_bank_matches_the_measured_echoes() {
 #[test]
 fn the_procedural_bank_holds_at_distances_it_was_not_fitted_on() {
     let Some(dir) = echoes_dir() else { return };
-    let procedural = ProceduralSource::new(ProceduralConfig { repeats: 25, ..ProceduralConfig::default() });
+    let procedural = ProceduralSource::new(ProceduralConfig {
+        repeats: 25,
+        ..ProceduralConfig::default()
+    });
     let measured = MeasuredSource::open(&dir).unwrap();
     let mut cochlea = Cochlea::default();
-    let emission = figures(&left(&procedural.recordings(CellId::background(0)).unwrap()), None, &mut cochlea).envelope;
-    println!("{:<8} {:>6} {:>22} {:>22}", "class", "r (m)", "onset bin meas/proc", "peak env meas/proc");
+    let emission = figures(
+        &left(&procedural.recordings(CellId::background(0)).unwrap()),
+        None,
+        &mut cochlea,
+    )
+    .envelope;
+    println!(
+        "{:<8} {:>6} {:>22} {:>22}",
+        "class", "r (m)", "onset bin meas/proc", "peak env meas/proc"
+    );
     for class in [EchoClass::Pole, EchoClass::Plant] {
         for distance in [0.75, 1.25, 1.5, 2.0, 2.5] {
-            let cell = CellId { class, distance_m: distance, azimuth_deg: 0 };
+            let cell = CellId {
+                class,
+                distance_m: distance,
+                azimuth_deg: 0,
+            };
             let em = figures(&left(&measured.recordings(cell).unwrap()), None, &mut cochlea).envelope;
             let ep = figures(&left(&procedural.recordings(cell).unwrap()), None, &mut cochlea).envelope;
             let (bm, bp) = (onset_bin(&em, &emission), onset_bin(&ep, &emission));
             let from = bm.unwrap_or(4);
             let peak = |e: &[f64]| e[from..].iter().cloned().fold(0.0, f64::max);
-            println!("{:<8} {distance:>6} {:>10?} /{:>9?} {:>10.2} /{:>9.2}", class.to_string(), bm, bp, peak(&em), peak(&ep));
+            println!(
+                "{:<8} {distance:>6} {:>10?} /{:>9?} {:>10.2} /{:>9.2}",
+                class.to_string(),
+                bm,
+                bp,
+                peak(&em),
+                peak(&ep)
+            );
             // Where both banks put the echo above the onset level, they must agree within a
             // bin; near the level (one above, one below) only the peak check applies.
             if let (Some(a), Some(b)) = (bm, bp) {
                 assert!(a.abs_diff(b) <= 1, "{class} at {distance}: onset bin {a} vs {b}");
             }
-            assert!((peak(&ep) / peak(&em) - 1.0).abs() < 0.3, "{class} at {distance}: envelope peak");
+            assert!(
+                (peak(&ep) / peak(&em) - 1.0).abs() < 0.3,
+                "{class} at {distance}: envelope peak"
+            );
         }
     }
 }

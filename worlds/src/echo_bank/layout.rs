@@ -140,10 +140,10 @@ fn require_dir(path: &Path) -> Result<(), BankError> {
     }
 }
 
-fn file_error(path: &Path, source: NpyError) -> BankError {
+fn file_error(path: &Path, problem: NpyError) -> BankError {
     BankError::File {
         path: path.to_path_buf(),
-        source,
+        problem,
     }
 }
 
@@ -433,7 +433,7 @@ mod tests {
             let path = tmp.path().join(cell.folder()).join(ear);
             let err = source.recordings(*cell).unwrap_err();
             assert!(
-                matches!(&err, BankError::File { path: p, source } if *p == path && check(source)),
+                matches!(&err, BankError::File { path: p, problem } if *p == path && check(problem)),
                 "{err:?}"
             );
             let message = err.to_string();
@@ -500,7 +500,7 @@ mod tests {
         match write_layout(&Short(grid()), tmp.path()) {
             Err(BankError::File {
                 path: p,
-                source: NpyError::Shape { got: (3, 100), .. },
+                problem: NpyError::Shape { got: (3, 100), .. },
             }) => assert_eq!(p, path),
             other => panic!("{other:?}"),
         }

@@ -39,50 +39,87 @@ pub struct MeasuredSource {
 impl MeasuredSource {
     /// Read every `<class>-<distance>m.npy` of `dir`. Needs at least one pole and one plant.
     pub fn open(dir: &Path) -> Result<Self, BankError> {
-        let layout = |reason: &str| BankError::Layout { path: dir.to_path_buf(), reason: reason.to_string() };
+        let layout = |reason: &str| BankError::Layout {
+            path: dir.to_path_buf(),
+            reason: reason.to_string(),
+        };
         let entries = std::fs::read_dir(dir).map_err(|e| layout(&format!("cannot read the folder: {e}")))?;
         let mut files = Vec::new();
         let mut names: Vec<PathBuf> = entries.filter_map(|e| e.ok()).map(|e| e.path()).collect();
         names.sort();
         for path in names {
-            let Some((class, distance_m)) = parse_name(&path) else { continue };
-            let rows = npy::read(&path).map_err(|source| BankError::File { path: path.clone(), source })?;
+            let Some((class, distance_m)) = parse_name(&path) else {
+                continue;
+            };
+            let rows = npy::read(&path).map_err(|problem| BankError::File {
+                path: path.clone(),
+                problem,
+            })?;
             rows.require_shape(None, Some(SAMPLES))
                 .and_then(|()| rows.require_finite())
-                .map_err(|source| BankError::File { path: path.clone(), source })?;
-            files.push(Measured { class, distance_m, rows });
+                .map_err(|problem| BankError::File {
+                    path: path.clone(),
+                    problem,
+                })?;
+            files.push(Measured {
+                class,
+                distance_m,
+                rows,
+            });
         }
         for class in [EchoClass::Pole, EchoClass::Plant] {
             if !files.iter().any(|f| f.class == class) {
-                return Err(layout(&format!("no {class} recording (expected files like pole-1m.npy, planter-0.5m.npy)")));
+                return Err(layout(&format!(
+                    "no {class} recording (expected files like pole-1m.npy, planter-0.5m.npy)"
+                )));
             }
         }
-        Ok(Self { dir: dir.to_path_buf(), files, grid: BankGrid::reference(), model: ProceduralConfig::default() })
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            files,
+            grid: BankGrid::reference(),
+            model: ProceduralConfig::default(),
+        })
     }
 
     fn nearest(&self, class: EchoClass, r: f64) -> Option<&Measured> {
-        self.files.iter().filter(|f| f.class == class).min_by(|a, b| (a.distance_m - r).abs().total_cmp(&(b.distance_m - r).abs()))
+        self.files
+            .iter()
+            .filter(|f| f.class == class)
+            .min_by(|a, b| (a.distance_m - r).abs().total_cmp(&(b.distance_m - r).abs()))
     }
 
     /// The file used for backgrounds: the pole recorded furthest away (its window is the
     /// shortest and latest, so the most of the recording is untouched).
     fn background_file(&self) -> Option<&Measured> {
-        self.files.iter().filter(|f| f.class == EchoClass::Pole).max_by(|a, b| a.distance_m.total_cmp(&b.distance_m))
+        self.files
+            .iter()
+            .filter(|f| f.class == EchoClass::Pole)
+            .max_by(|a, b| a.distance_m.total_cmp(&b.distance_m))
     }
 
     /// The windows of a measured file (where its object's echo lies).
     fn object_windows(file: &Measured) -> Vec<windows::Window> {
         match file.class {
-            EchoClass::Pole => windows::pole_main(file.distance_m).into_iter().chain(windows::pole_reverb(file.distance_m)).collect(),
+            EchoClass::Pole => windows::pole_main(file.distance_m)
+                .into_iter()
+                .chain(windows::pole_reverb(file.distance_m))
+                .collect(),
             EchoClass::Plant => windows::plant(file.distance_m).into_iter().collect(),
             EchoClass::Background => Vec::new(),
         }
     }
 
     fn background_row(&self, row: usize, left_ear: bool, azimuth_deg: i32) -> Vec<f64> {
-        let Some(file) = self.background_file() else { return vec![0.0; SAMPLES] };
+        let Some(file) = self.background_file() else {
+            return vec![0.0; SAMPLES];
+        };
         let r = row % file.rows.rows.max(1);
-        let mut out = file.rows.row(r).map(<[f64]>::to_vec).unwrap_or_else(|| vec![0.0; SAMPLES]);
+        let mut out = file
+            .rows
+            .row(r)
+            .map(<[f64]>::to_vec)
+            .unwrap_or_else(|| vec![0.0; SAMPLES]);
         let mut rng = SeedTree::new(self.model.seed)
             .child("measured-background")
             .index(row as u64)
@@ -126,7 +163,10 @@ impl EchoSource for MeasuredSource {
         let rows = self.background_file().map_or(1, |f| f.rows.rows).max(1);
         let source = match cell.class {
             EchoClass::Background => None,
-            class => Some(self.nearest(class, cell.distance_m).ok_or_else(|| BankError::Source(format!("no {class} recording")))?),
+            class => Some(
+                self.nearest(class, cell.distance_m)
+                    .ok_or_else(|| BankError::Source(format!("no {class} recording")))?,
+            ),
         };
         let build = |left_ear: bool| {
             let mut data = Vec::with_capacity(rows * SAMPLES);
@@ -146,9 +186,16 @@ impl EchoSource for MeasuredSource {
                 }
                 data.extend_from_slice(&rec);
             }
-            Matrix { rows, columns: SAMPLES, data }
+            Matrix {
+                rows,
+                columns: SAMPLES,
+                data,
+            }
         };
-        Ok(CellRecordings { left: build(true), right: build(false) })
+        Ok(CellRecordings {
+            left: build(true),
+            right: build(false),
+        })
     }
 }
 

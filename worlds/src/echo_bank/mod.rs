@@ -109,7 +109,11 @@ impl BankGrid {
         for class in EchoClass::ALL {
             for &distance_m in self.distances(class) {
                 for &azimuth_deg in &self.azimuths_deg {
-                    out.push(CellId { class, distance_m, azimuth_deg });
+                    out.push(CellId {
+                        class,
+                        distance_m,
+                        azimuth_deg,
+                    });
                 }
             }
         }
@@ -119,7 +123,10 @@ impl BankGrid {
     fn index(&self, cell: CellId) -> Option<usize> {
         let az = self.azimuths_deg.iter().position(|a| *a == cell.azimuth_deg)?;
         let n_az = self.azimuths_deg.len();
-        let d = self.distances(cell.class).iter().position(|d| (d - cell.distance_m).abs() < 1e-9)?;
+        let d = self
+            .distances(cell.class)
+            .iter()
+            .position(|d| (d - cell.distance_m).abs() < 1e-9)?;
         let offset = match cell.class {
             EchoClass::Background => 0,
             EchoClass::Pole => n_az,
@@ -143,13 +150,22 @@ pub struct CellId {
 
 impl CellId {
     pub fn background(azimuth_deg: i32) -> Self {
-        Self { class: EchoClass::Background, distance_m: 0.0, azimuth_deg }
+        Self {
+            class: EchoClass::Background,
+            distance_m: 0.0,
+            azimuth_deg,
+        }
     }
 
     /// The folder of this cell in the authors' layout: `str(dist) + "_" + str(float(az))`,
     /// e.g. `pole/1.0_-3.0`, `background/0.0_0.0`.
     pub fn folder(&self) -> String {
-        format!("{}/{}_{}", self.class.folder(), python_float(self.distance_m), python_float(self.azimuth_deg as f64))
+        format!(
+            "{}/{}_{}",
+            self.class.folder(),
+            python_float(self.distance_m),
+            python_float(self.azimuth_deg as f64)
+        )
     }
 }
 
@@ -170,8 +186,8 @@ pub fn python_float(v: f64) -> String {
 
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum BankError {
-    #[error("{path}: {source}")]
-    File { path: PathBuf, source: NpyError },
+    #[error("{path}: {problem}")]
+    File { path: PathBuf, problem: NpyError },
     #[error("{path}: {reason}")]
     Layout { path: PathBuf, reason: String },
     #[error("cell {cell} is not on the bank's grid")]
@@ -217,14 +233,35 @@ pub struct CachedCell {
 }
 
 impl CachedCell {
-    fn from_recordings(rec: &CellRecordings, start: usize, end: usize) -> Self {
-        let end = end.min(SAMPLES).max(start);
+    /// Keep samples [start, end) of every row; refuses recordings that are too short or
+    /// have no rows (sources validate their files, this keeps the cache panic-free anyway).
+    fn from_recordings(cell: CellId, rec: &CellRecordings, start: usize, end: usize) -> Result<Self, BankError> {
+        let end = end.min(SAMPLES);
+        let start = start.min(end);
         let len = end - start;
         let rows = rec.left.rows.min(rec.right.rows);
+        let valid = |m: &Matrix| m.columns >= end && m.data.len() >= m.rows * m.columns;
+        if rows == 0 || !valid(&rec.left) || !valid(&rec.right) {
+            return Err(BankError::Source(format!(
+                "cell {cell}: recordings with no rows or fewer than {end} samples"
+            )));
+        }
         let take = |m: &Matrix| -> Vec<f32> {
-            (0..rows).flat_map(|r| m.data[r * m.columns + start..r * m.columns + end].iter().map(|v| *v as f32)).collect()
+            (0..rows)
+                .flat_map(|r| {
+                    m.data[r * m.columns + start..r * m.columns + end]
+                        .iter()
+                        .map(|v| *v as f32)
+                })
+                .collect()
         };
-        Self { rows, start, len, left: take(&rec.left), right: take(&rec.right) }
+        Ok(Self {
+            rows,
+            start,
+            len,
+            left: take(&rec.left),
+            right: take(&rec.right),
+        })
     }
 
     /// Samples [start, start + len) of repeat `row` (taken modulo the row count).
@@ -248,6 +285,8 @@ pub type SpanOf = fn(EchoClass, f64) -> (usize, usize);
 
 /// A source with a lazy per-cell cache. Shared between threads (`Arc<EchoBank>`); each cell
 /// is built once, by whichever thread first needs it, and is a pure function of the source.
+/// A cell that failed to load keeps its error for the bank's lifetime (open a new bank to
+/// retry after fixing the files).
 pub struct EchoBank {
     source: Box<dyn EchoSource>,
     span: SpanOf,
@@ -257,7 +296,11 @@ pub struct EchoBank {
 impl EchoBank {
     pub fn new(source: Box<dyn EchoSource>, span: SpanOf) -> Self {
         let n = source.grid().len();
-        Self { source, span, cells: (0..n).map(|_| OnceLock::new()).collect() }
+        Self {
+            source,
+            span,
+            cells: (0..n).map(|_| OnceLock::new()).collect(),
+        }
     }
 
     pub fn source(&self) -> &dyn EchoSource {
@@ -274,11 +317,14 @@ impl EchoBank {
 
     /// The cached samples of a cell (built on first use).
     pub fn cell(&self, cell: CellId) -> Result<&CachedCell, BankError> {
-        let index = self.grid().index(cell).ok_or_else(|| BankError::OffGrid { cell: cell.to_string() })?;
+        let index = self
+            .grid()
+            .index(cell)
+            .ok_or_else(|| BankError::OffGrid { cell: cell.to_string() })?;
         let slot = self.cells[index].get_or_init(|| {
             let rec = self.source.recordings(cell)?;
             let (start, end) = (self.span)(cell.class, cell.distance_m);
-            Ok(Arc::new(CachedCell::from_recordings(&rec, start, end)))
+            Ok(Arc::new(CachedCell::from_recordings(cell, &rec, start, end)?))
         });
         match slot {
             Ok(c) => Ok(c.as_ref()),
@@ -288,7 +334,12 @@ impl EchoBank {
 
     /// Bytes held by the cells built so far.
     pub fn cached_bytes(&self) -> usize {
-        self.cells.iter().filter_map(|c| c.get()).filter_map(|r| r.as_ref().ok()).map(|c| c.bytes()).sum()
+        self.cells
+            .iter()
+            .filter_map(|c| c.get())
+            .filter_map(|r| r.as_ref().ok())
+            .map(|c| c.bytes())
+            .sum()
     }
 }
 
@@ -298,10 +349,34 @@ mod tests {
 
     #[test]
     fn folder_names_follow_the_authors_layout() {
-        assert_eq!(CellId { class: EchoClass::Pole, distance_m: 1.0, azimuth_deg: -3 }.folder(), "pole/1.0_-3.0");
-        assert_eq!(CellId { class: EchoClass::Plant, distance_m: 0.75, azimuth_deg: 2 }.folder(), "planter/0.75_2.0");
+        assert_eq!(
+            CellId {
+                class: EchoClass::Pole,
+                distance_m: 1.0,
+                azimuth_deg: -3
+            }
+            .folder(),
+            "pole/1.0_-3.0"
+        );
+        assert_eq!(
+            CellId {
+                class: EchoClass::Plant,
+                distance_m: 0.75,
+                azimuth_deg: 2
+            }
+            .folder(),
+            "planter/0.75_2.0"
+        );
         assert_eq!(CellId::background(0).folder(), "background/0.0_0.0");
-        assert_eq!(CellId { class: EchoClass::Pole, distance_m: 1.5, azimuth_deg: 15 }.folder(), "pole/1.5_15.0");
+        assert_eq!(
+            CellId {
+                class: EchoClass::Pole,
+                distance_m: 1.5,
+                azimuth_deg: 15
+            }
+            .folder(),
+            "pole/1.5_15.0"
+        );
     }
 
     #[test]

@@ -167,7 +167,11 @@ impl NoiseModel {
         let [a1, a2] = self.ar;
         // Stationary variance of the AR(2) process per unit innovation variance.
         let var = (1.0 - a2) / ((1.0 + a2) * ((1.0 - a2).powi(2) - a1 * a1));
-        let scale = if var.is_finite() && var > 0.0 { self.sd / var.sqrt() } else { 0.0 };
+        let scale = if var.is_finite() && var > 0.0 {
+            self.sd / var.sqrt()
+        } else {
+            0.0
+        };
         let (mut x1, mut x2) = (0.0, 0.0);
         for i in 0..200 + out.len() {
             let x = a1 * x1 + a2 * x2 + normal(rng);

@@ -52,7 +52,10 @@ pub fn spreading(from: usize, to: usize, n: usize) -> f64 {
 /// Add `weight·(echo − background)` over a snippet, moved by `placement`, into `out`. The
 /// two slices are the same window of an echo recording and of a background recording.
 pub fn paste_difference(echo: &[f32], background: &[f32], placement: Placement, out: &mut [f64]) {
-    let n = echo.len().min(background.len()).min(out.len().min(SAMPLES).saturating_sub(placement.to));
+    let n = echo
+        .len()
+        .min(background.len())
+        .min(out.len().min(SAMPLES).saturating_sub(placement.to));
     let dst = &mut out[placement.to..placement.to + n];
     if placement.spreading {
         for (k, d) in dst.iter_mut().enumerate() {
@@ -70,7 +73,11 @@ pub fn paste_difference(echo: &[f32], background: &[f32], placement: Placement, 
 pub fn paste(snippet: &[f64], placement: Placement, out: &mut [f64]) {
     let n = snippet.len().min(out.len().saturating_sub(placement.to));
     for k in 0..n {
-        let s = if placement.spreading { spreading(placement.from, placement.to, k) } else { 1.0 };
+        let s = if placement.spreading {
+            spreading(placement.from, placement.to, k)
+        } else {
+            1.0
+        };
         out[placement.to + k] += placement.gain * s * snippet[k];
     }
 }
@@ -102,7 +109,12 @@ mod tests {
 
     #[test]
     fn pastes_past_the_end_are_cut() {
-        let p = Placement { from: 10, to: SAMPLES - 1, gain: 1.0, spreading: false };
+        let p = Placement {
+            from: 10,
+            to: SAMPLES - 1,
+            gain: 1.0,
+            spreading: false,
+        };
         let mut out = vec![0.0; SAMPLES];
         paste_difference(&[1.0, 1.0, 1.0], &[0.0; 3], p, &mut out);
         assert_eq!(out[SAMPLES - 1], 1.0);
