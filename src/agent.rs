@@ -15,7 +15,7 @@ use thiserror::Error;
 pub type BoxedBehavior<F> = Box<dyn Behavior<F> + Send>;
 
 /// Why an agent could not be assembled.
-#[derive(Debug, Error, PartialEq)]
+#[derive(Clone, Debug, Error, PartialEq)]
 pub enum AssemblyError {
     #[error("an agent needs at least one loop")]
     NoLoops,

@@ -63,6 +63,7 @@ where
     })?;
     // Rule 0: reset the world, then the agent with the world's reference stimulus.
     let (_, mut info) = env.reset(world_seed)?;
+    sink.reset(episode, &info)?;
     agent.reset(agent_seed, env.reference_observation());
     agent.perceive(env.observation());
 

@@ -1,7 +1,7 @@
 //! Per-step traces: what the runner records, and where it goes.
 //!
-//! A trace is JSON Lines: one `episode` line (the seed and everything needed to replay),
-//! one `step` line per step, one `end` line. The sink is a type parameter of the runner, so
+//! A trace is JSON Lines: one `episode` line (the seed and everything needed to replay), one
+//! `reset` line (the world's info at the start), one `step` line per step, one `end` line. The sink is a type parameter of the runner, so
 //! [`NoTrace`] compiles to nothing on the hot path (after bonsai's tracer).
 
 use crate::arbiter::Decision;
@@ -69,6 +69,10 @@ pub trait TraceSink<P, F, I> {
     fn begin_episode(&mut self, _header: &EpisodeHeader) -> Result<(), TraceError> {
         Ok(())
     }
+    /// The world's info at reset (the start pose), before the first step.
+    fn reset(&mut self, _episode: u64, _info: &I) -> Result<(), TraceError> {
+        Ok(())
+    }
     fn record(&mut self, record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError>;
     fn end_episode(&mut self, _end: &EpisodeEnd) -> Result<(), TraceError> {
         Ok(())
@@ -94,6 +98,9 @@ impl<P, F, I, T: TraceSink<P, F, I> + ?Sized> TraceSink<P, F, I> for &mut T {
     fn begin_episode(&mut self, header: &EpisodeHeader) -> Result<(), TraceError> {
         (**self).begin_episode(header)
     }
+    fn reset(&mut self, episode: u64, info: &I) -> Result<(), TraceError> {
+        (**self).reset(episode, info)
+    }
     fn record(&mut self, record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError> {
         (**self).record(record)
     }
@@ -110,6 +117,10 @@ impl<P, F, I, A: TraceSink<P, F, I>, B: TraceSink<P, F, I>> TraceSink<P, F, I> f
     fn begin_episode(&mut self, header: &EpisodeHeader) -> Result<(), TraceError> {
         self.0.begin_episode(header)?;
         self.1.begin_episode(header)
+    }
+    fn reset(&mut self, episode: u64, info: &I) -> Result<(), TraceError> {
+        self.0.reset(episode, info)?;
+        self.1.reset(episode, info)
     }
     fn record(&mut self, record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError> {
         self.0.record(record)?;
@@ -128,6 +139,7 @@ impl<P, F, I, A: TraceSink<P, F, I>, B: TraceSink<P, F, I>> TraceSink<P, F, I> f
 #[serde(tag = "type", rename_all = "snake_case")]
 enum Line<'a, T> {
     Episode(&'a EpisodeHeader),
+    Reset { episode: u64, info: &'a T },
     Step(&'a T),
     End(&'a EpisodeEnd),
 }
@@ -164,6 +176,9 @@ impl<P: Serialize, F: Serialize, I: Serialize, W: Write> TraceSink<P, F, I> for 
     fn begin_episode(&mut self, header: &EpisodeHeader) -> Result<(), TraceError> {
         self.line::<()>(&Line::Episode(header))
     }
+    fn reset(&mut self, episode: u64, info: &I) -> Result<(), TraceError> {
+        self.line(&Line::Reset { episode, info })
+    }
     fn record(&mut self, record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError> {
         self.line(&Line::Step(record))
     }
@@ -182,6 +197,7 @@ impl<P: Serialize, F: Serialize, I: Serialize, W: Write> TraceSink<P, F, I> for 
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum TraceLine {
     Episode(EpisodeHeader),
+    Reset { episode: u64, info: serde_json::Value },
     Step(serde_json::Map<String, serde_json::Value>),
     End(EpisodeEnd),
 }

@@ -551,7 +551,7 @@ fn equal_seeds_give_identical_traces() {
 #[test]
 fn world_streams_do_not_depend_on_the_arbiter() {
     let first_info = |trace: &[u8]| -> serde_json::Value {
-        let line = trace.split(|b| *b == b'\n').nth(1).unwrap();
+        let line = trace.split(|b| *b == b'\n').nth(2).unwrap();
         let v: serde_json::Value = serde_json::from_slice(line).unwrap();
         v["cues"].clone()
     };
@@ -585,11 +585,15 @@ fn a_trace_has_a_header_one_line_per_step_and_an_end() {
     assert_eq!(header.loops, ["avoid", "approach"]);
     assert_eq!(header.arbiter, "fixed:approach");
     assert_eq!(header.seed, 3);
+    let TraceLine::Reset { episode: 0, info } = &lines[1] else {
+        panic!("second line is not the reset")
+    };
+    assert!(info["pose"]["x_m"].is_number());
     let TraceLine::End(end) = lines.last().unwrap() else {
         panic!("last line is not the end")
     };
-    assert_eq!(end.steps as usize, lines.len() - 2);
-    for line in &lines[1..lines.len() - 1] {
+    assert_eq!(end.steps as usize, lines.len() - 3);
+    for line in &lines[2..lines.len() - 1] {
         let TraceLine::Step(step) = line else {
             panic!("middle lines are steps")
         };

@@ -7,18 +7,24 @@
 //! | [`Fixed`] | always the same loop (a baseline) |
 //! | [`RandomChoice`] | a uniformly random loop from the arbiter's seeded stream (a baseline) |
 //! | [`Fusion`] | blends all proposals with utility weights (a `Fuse` decision) |
+//! | [`EchoRule`] | the echo-only bat baseline: approach an isolated short packet, else avoid |
+//! | [`Oracle`] | approach when the world's ground truth puts the food within hearing (privileged) |
 //!
 //! All implement [`brooks::Arbiter`]; the test kit's `check_arbiter` (and
 //! `check_subsumption` for [`Priority`]) holds them to the arbiter contract.
 
+pub mod echo_rule;
 pub mod fixed;
 pub mod fusion;
+pub mod oracle;
 pub mod priority;
 pub mod random;
 pub mod rule;
 
+pub use echo_rule::{EchoRule, EchoRuleConfig};
 pub use fixed::Fixed;
 pub use fusion::Fusion;
+pub use oracle::{Oracle, OracleConfig};
 pub use priority::{Layer, Priority};
 pub use random::RandomChoice;
 pub use rule::{Comparison, Rule, RuleError, Threshold, ThresholdSpec};

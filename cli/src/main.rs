@@ -4,6 +4,7 @@
 //! become one line on stderr and exit code 1 (2 for bad usage, from clap).
 
 mod demo;
+mod echo;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -23,6 +24,8 @@ struct Cli {
 enum Command {
     /// Run the bat's loops on the toy corridor world under several arbiters and print outcome rates.
     Demo(demo::DemoArgs),
+    /// Inspect EchoVR's echoes: synthesise raw recordings, run the cochlea over them, export banks.
+    Echo(echo::EchoArgs),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +36,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Demo(args) => demo::run(&args),
+        Command::Echo(args) => echo::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,17 +1,28 @@
 //! Worlds for Brooks agents.
 //!
 //! EchoVR, the simulated world of the reference bat (REFERENCE_MODEL §1, §2, §5):
-//! - [`waveform`]: the binaural recording and its time/range axis;
-//! - [`npy`]: the `.npy` format of echo recordings;
-//! - [`filters`], [`gammatone`], [`cochlea`]: the cochlear model, a `Sensor`;
+//! - [`echo_bank`]: reference echoes on the §1.2 grid from three sources (procedural,
+//!   measured, the authors' folder layout), cached lazily;
+//! - [`synthesis`]: the echo of one call at a pose (§1.3–§1.5);
+//! - [`filters`], [`gammatone`], [`cochlea`]: the cochlear model (§2), a `Sensor`;
+//! - [`arena`], [`task`], [`experiment`]: mazes, food areas and levels, experiment specs (§5);
+//! - [`echo_vr`]: the world as a Gymnasium-shaped environment (§5.5–§5.7);
+//! - [`outcome`]: the labels of the test protocols (§5.8);
+//! - [`waveform`], [`npy`]: the recording and its file format;
 //!
 //! and [`toy`]: a geometric echo world with no acoustics, for fast framework tests.
 
+pub mod arena;
+pub mod battery;
 pub mod cochlea;
 pub mod echo_bank;
+pub mod echo_vr;
+pub mod experiment;
 pub mod filters;
 pub mod gammatone;
 pub mod npy;
+pub mod outcome;
 pub mod synthesis;
+pub mod task;
 pub mod toy;
 pub mod waveform;

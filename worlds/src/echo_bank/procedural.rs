@@ -286,6 +286,41 @@ struct Leaf {
     phase: f64,
 }
 
+/// A pulse envelope tabulated at 1/16 sample, linearly interpolated: rendering a plant
+/// cell adds ~10⁶ envelope samples, and evaluating exp/ln for each would dominate the cost.
+#[derive(Clone, Debug)]
+struct EnvelopeTable {
+    values: Vec<f64>,
+}
+
+impl EnvelopeTable {
+    const PER_SAMPLE: f64 = 16.0;
+
+    fn new(shape: &PulseShape) -> Self {
+        let n = (shape.length() as f64 * Self::PER_SAMPLE) as usize + 2;
+        Self { values: (0..n).map(|i| shape.envelope(i as f64 / Self::PER_SAMPLE)).collect() }
+    }
+
+    /// The envelope `t` samples after the onset (0 outside the pulse).
+    #[inline]
+    fn at(&self, t: f64) -> f64 {
+        let x = t * Self::PER_SAMPLE;
+        if !(x >= 0.0) {
+            return 0.0;
+        }
+        let i = x as usize;
+        match (self.values.get(i), self.values.get(i + 1)) {
+            (Some(a), Some(b)) => a + (x - i as f64) * (b - a),
+            _ => 0.0,
+        }
+    }
+
+    /// Samples covered.
+    fn len(&self) -> usize {
+        (self.values.len() as f64 / Self::PER_SAMPLE) as usize
+    }
+}
+
 /// The procedural echo source.
 pub struct ProceduralSource {
     config: ProceduralConfig,
@@ -293,6 +328,8 @@ pub struct ProceduralSource {
     tree: SeedTree,
     /// e^{iω} per sample, for rendering carriers by rotation.
     step: (f64, f64),
+    emission_table: EnvelopeTable,
+    echo_table: EnvelopeTable,
 }
 
 impl ProceduralSource {
@@ -303,12 +340,9 @@ impl ProceduralSource {
     pub fn with_grid(config: ProceduralConfig, grid: BankGrid) -> Self {
         let w = 2.0 * PI * config.carrier_hz / SAMPLE_RATE_HZ;
         let tree = SeedTree::new(config.seed).child("procedural-bank");
-        Self {
-            config,
-            grid,
-            tree,
-            step: (w.cos(), w.sin()),
-        }
+        let emission_table = EnvelopeTable::new(&config.emission_pulse);
+        let echo_table = EnvelopeTable::new(&config.echo_pulse);
+        Self { config, grid, tree, step: (w.cos(), w.sin()), emission_table, echo_table }
     }
 
     pub fn config(&self) -> &ProceduralConfig {
@@ -316,12 +350,12 @@ impl ProceduralSource {
     }
 
     /// Add one pulse to a recording: envelope × carrier, starting at a fractional sample.
-    fn render(&self, shape: &PulseShape, arrival: Arrival, out: &mut [f64]) {
+    fn render(&self, table: &EnvelopeTable, arrival: Arrival, out: &mut [f64]) {
         if arrival.amplitude == 0.0 || !arrival.onset_sample.is_finite() {
             return;
         }
         let first = arrival.onset_sample.ceil().max(0.0) as usize;
-        let last = (arrival.onset_sample + shape.length() as f64).min(out.len() as f64) as usize;
+        let last = (arrival.onset_sample + table.len() as f64).min(out.len() as f64).max(0.0) as usize;
         if first >= last {
             return;
         }
@@ -332,7 +366,7 @@ impl ProceduralSource {
         let (dc, ds) = self.step;
         for (k, v) in out[first..last].iter_mut().enumerate() {
             let t = (first + k) as f64 - arrival.onset_sample;
-            *v += arrival.amplitude * shape.envelope(t) * s;
+            *v += arrival.amplitude * table.at(t) * s;
             (c, s) = (c * dc - s * ds, s * dc + c * ds);
         }
     }
@@ -465,10 +499,10 @@ impl ProceduralSource {
             amplitude: c.emission_amplitude * emission_gain,
             phase: 0.0,
         };
-        self.render(&c.emission_pulse, emission, &mut out);
+        self.render(&self.emission_table, emission, &mut out);
         for &(range_m, amplitude) in &c.clutter {
             self.render(
-                &c.echo_pulse,
+                &self.echo_table,
                 Arrival {
                     onset_sample: self.onset_of(range_m),
                     amplitude,
@@ -480,7 +514,7 @@ impl ProceduralSource {
         let mut arrivals = Vec::new();
         self.arrivals(cell, row, left_ear, &mut arrivals);
         for a in arrivals {
-            self.render(&c.echo_pulse, a, &mut out);
+            self.render(&self.echo_table, a, &mut out);
         }
         c.noise.add_to(&mut rng, &mut out);
         out

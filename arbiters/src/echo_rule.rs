@@ -1,0 +1,74 @@
+//! A hand-coded baseline that reads only the echo: approach when the first echo is an
+//! isolated short packet (what a pole gives: one specular packet a few bins long, then
+//! silence), otherwise avoid (a plant gives a long train of overlapping packets).
+//!
+//! It uses no ground truth, so it is the fair non-learned comparison for the SEN. The onset
+//! bin is read from the cue frame (`onset_bin`), the packet from the percept.
+
+use brooks::{Arbiter, ArbiterInput, BinauralEnvelope, CueFrame, Decision, Reasons, Rng};
+use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EchoRuleConfig {
+    /// Longest run of loud bins from the onset that still looks like a pole (bins of
+    /// 0.0708 m; a pole's main packet spans 2–3).
+    pub max_packet_bins: usize,
+    /// Onsets at or beyond this bin are ignored (nothing reliable heard).
+    pub max_onset_bin: usize,
+}
+
+impl Default for EchoRuleConfig {
+    fn default() -> Self {
+        Self { max_packet_bins: 4, max_onset_bin: 36 }
+    }
+}
+
+/// The echo-only rule arbiter over loops named `avoid` and `approach`.
+#[derive(Clone, Debug)]
+pub struct EchoRule {
+    config: EchoRuleConfig,
+    onset_cue: usize,
+}
+
+impl EchoRule {
+    /// `None` if the cue frame has no `onset_bin`.
+    pub fn new<F: CueFrame>(config: EchoRuleConfig) -> Option<Self> {
+        Some(Self { config, onset_cue: F::index_of("onset_bin")? })
+    }
+
+    /// Bins loud in either ear from `onset`, until the first quiet bin.
+    pub fn packet_bins(percept: &BinauralEnvelope, onset: usize) -> usize {
+        let loud = |i: usize| percept.left.get(i).is_some_and(|v| *v > 0.0) || percept.right.get(i).is_some_and(|v| *v > 0.0);
+        (onset..percept.bins()).take_while(|&i| loud(i)).count()
+    }
+}
+
+impl<F: CueFrame> Arbiter<BinauralEnvelope, F> for EchoRule {
+    fn decide(&mut self, input: &ArbiterInput<'_, BinauralEnvelope, F>, _rng: &mut Rng) -> Decision {
+        let avoid = crate::loop_index(input.loop_names, "avoid").unwrap_or(0);
+        let approach = crate::loop_index(input.loop_names, "approach").unwrap_or(avoid);
+        let onset = input.cues.value(self.onset_cue);
+        if !(onset.is_finite() && onset >= 0.0) || onset as usize >= self.config.max_onset_bin {
+            return Decision::select(avoid, Reasons::rule("nothing-near"));
+        }
+        let length = Self::packet_bins(input.percept, onset as usize);
+        if length > 0 && length <= self.config.max_packet_bins {
+            Decision::select(approach, Reasons::rule("isolated-packet"))
+        } else {
+            Decision::select(avoid, Reasons::rule("extended-echo"))
+        }
+    }
+
+    fn name(&self) -> Cow<'static, str> {
+        Cow::Borrowed("rule")
+    }
+
+    fn accepts(&self, loop_names: &[Cow<'static, str>]) -> Result<(), String> {
+        for needed in ["avoid", "approach"] {
+            crate::loop_index(loop_names, needed).ok_or_else(|| format!("needs a loop called `{needed}`"))?;
+        }
+        Ok(())
+    }
+}

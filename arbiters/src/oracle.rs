@@ -1,0 +1,53 @@
+//! The authors' kind of rule: approach when the food is known to be within hearing (from the
+//! world's ground truth), otherwise avoid. It reads privileged information, so it is an
+//! ORACLE, an upper reference for the arbiters that only hear echoes.
+
+use brooks::{Arbiter, ArbiterInput, Decision, Reasons, Rng};
+use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OracleConfig {
+    /// Approach when the target is nearer than this …
+    pub range_m: f64,
+    /// … and within this |azimuth| (the field of view of the echoes, 2.5 m and 45°).
+    pub half_angle_deg: f64,
+}
+
+impl Default for OracleConfig {
+    fn default() -> Self {
+        Self { range_m: 2.5, half_angle_deg: 45.0 }
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Oracle {
+    pub config: OracleConfig,
+}
+
+impl<P, F> Arbiter<P, F> for Oracle {
+    fn decide(&mut self, input: &ArbiterInput<'_, P, F>, _rng: &mut Rng) -> Decision {
+        let avoid = crate::loop_index(input.loop_names, "avoid").unwrap_or(0);
+        let approach = crate::loop_index(input.loop_names, "approach").unwrap_or(avoid);
+        let truth = |key| input.truth.and_then(|t| t.truth(key));
+        match (truth("target_distance_m"), truth("target_azimuth_deg")) {
+            (Some(d), Some(az)) if d < self.config.range_m && az.abs() < self.config.half_angle_deg => {
+                Decision::select(approach, Reasons::rule("target-in-view"))
+            }
+            (Some(_), Some(_)) => Decision::select(avoid, Reasons::rule("target-out-of-view")),
+            _ => Decision::select(avoid, Reasons::rule("no-ground-truth")),
+        }
+    }
+
+    fn name(&self) -> Cow<'static, str> {
+        Cow::Borrowed("oracle")
+    }
+
+    fn accepts(&self, loop_names: &[Cow<'static, str>]) -> Result<(), String> {
+        for needed in ["avoid", "approach"] {
+            crate::loop_index(loop_names, needed).ok_or_else(|| format!("needs a loop called `{needed}`"))?;
+        }
+        Ok(())
+    }
+}

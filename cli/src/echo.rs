@@ -1,0 +1,504 @@
+//! `brooks echo`: inspect EchoVR's echoes from the command line.
+//!
+//! - `synth` writes raw recordings of one cell, as the microphone records them (emission leak,
+//!   object echo, noise), in the `.npy` format of the measured echoes (rows = repeats, 7000
+//!   samples at 300 kHz);
+//! - `envelope` runs the cochlea (REFERENCE_MODEL §2) over every row of such a file;
+//! - `bank export` writes a whole bank in the authors' layout (§1.2), from any of the three
+//!   bank sources of §11.1.
+//!
+//! Thin: the bank sources, the cochlea and the `.npy` format are `brooks_worlds`'; this file
+//! only parses, checks the user's numbers against the bank grid and prints.
+
+use brooks_worlds::cochlea::{Cochlea, FULL_BINS};
+use brooks_worlds::echo_bank::layout::{write_layout, LayoutSource};
+use brooks_worlds::echo_bank::measured::MeasuredSource;
+use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
+use brooks_worlds::echo_bank::{BankGrid, CellId, Ear, EchoClass, EchoSource};
+use brooks_worlds::npy::{self, Matrix};
+use brooks_worlds::waveform::{METRES_PER_SAMPLE, SAMPLES};
+use serde::Serialize;
+use std::error::Error;
+use std::fmt;
+use std::path::PathBuf;
+use std::str::FromStr;
+
+type Result<T> = std::result::Result<T, Box<dyn Error>>;
+
+#[derive(clap::Args)]
+pub struct EchoArgs {
+    #[command(subcommand)]
+    command: EchoCommand,
+}
+
+#[derive(clap::Subcommand)]
+enum EchoCommand {
+    /// Write N raw recordings of one object (or of the background) at one distance and azimuth
+    /// as an N × 7000 float64 .npy, the format of the measured echoes.
+    Synth(SynthArgs),
+    /// Run the cochlea (REFERENCE_MODEL §2) over every row of an N × 7000 .npy and print the
+    /// 56 raw envelope bins and the 50-value observation of each row.
+    Envelope(EnvelopeArgs),
+    /// Whole echo banks (REFERENCE_MODEL §1.2 grid).
+    Bank(BankArgs),
+}
+
+#[derive(clap::Args)]
+struct BankArgs {
+    #[command(subcommand)]
+    command: BankCommand,
+}
+
+#[derive(clap::Subcommand)]
+enum BankCommand {
+    /// Write every cell of a bank in the authors' layout `<class>/<DIST>_<AZ>/{left,right}.npy`.
+    /// The procedural bank at 5 repeats is about 1 GB (3640 files).
+    Export(ExportArgs),
+}
+
+/// Where recordings come from (REFERENCE_MODEL §11.1): `procedural`, `measured:DIR` or
+/// `layout:DIR`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BankSpec {
+    /// The embedded generator: any distance and integer azimuth, seeded.
+    Procedural,
+    /// The real one-ear recordings (`pole-1m.npy`, …) extended over the grid.
+    Measured(PathBuf),
+    /// A folder in the authors' layout.
+    Layout(PathBuf),
+}
+
+impl FromStr for BankSpec {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let folder = |kind: &str, dir: &str| {
+            if dir.is_empty() {
+                Err(format!("bank '{s}': {kind}: needs a folder, e.g. {kind}:/data/bank"))
+            } else {
+                Ok(PathBuf::from(dir))
+            }
+        };
+        match s.split_once(':') {
+            None if s == "procedural" => Ok(BankSpec::Procedural),
+            Some(("measured", dir)) => folder("measured", dir).map(BankSpec::Measured),
+            Some(("layout", dir)) => folder("layout", dir).map(BankSpec::Layout),
+            _ => Err(format!(
+                "unknown bank '{s}': expected procedural, measured:DIR or layout:DIR"
+            )),
+        }
+    }
+}
+
+impl fmt::Display for BankSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            BankSpec::Procedural => f.write_str("procedural"),
+            BankSpec::Measured(dir) => write!(f, "measured:{}", dir.display()),
+            BankSpec::Layout(dir) => write!(f, "layout:{}", dir.display()),
+        }
+    }
+}
+
+/// The classes of the bank, as spelled on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ClassArg {
+    Pole,
+    Plant,
+    Background,
+}
+
+impl From<ClassArg> for EchoClass {
+    fn from(c: ClassArg) -> Self {
+        match c {
+            ClassArg::Pole => EchoClass::Pole,
+            ClassArg::Plant => EchoClass::Plant,
+            ClassArg::Background => EchoClass::Background,
+        }
+    }
+}
+
+/// The microphones; positive azimuths (left) are louder in the left one (§11.6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum EarArg {
+    Left,
+    Right,
+}
+
+impl From<EarArg> for Ear {
+    fn from(e: EarArg) -> Self {
+        match e {
+            EarArg::Left => Ear::Left,
+            EarArg::Right => Ear::Right,
+        }
+    }
+}
+
+#[derive(clap::Args)]
+struct SynthArgs {
+    /// Bank: procedural (any distance ≥ 0 m), measured:DIR or layout:DIR (reference grid only:
+    /// pole 0.25–2.5 m, plant 0.5–2.5 m in 0.25 m steps, REFERENCE_MODEL §1.2).
+    #[arg(long, value_name = "BANK", default_value = "procedural")]
+    bank: BankSpec,
+    /// Object class.
+    #[arg(long, value_enum)]
+    class: ClassArg,
+    /// Distance of the object from the head, m (ignored for background).
+    #[arg(
+        long,
+        value_name = "M",
+        allow_negative_numbers = true,
+        required_if_eq_any = [("class", "pole"), ("class", "plant")]
+    )]
+    distance: Option<f64>,
+    /// Azimuth of the object, whole degrees in −45…45, positive = left (the grid's 1° steps).
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
+    azimuth: f64,
+    /// Number of repeats (rows) to write; measured and layout banks have a fixed number.
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    repeats: usize,
+    /// Microphone.
+    #[arg(long, value_enum, default_value_t = EarArg::Left)]
+    ear: EarArg,
+    /// Seed of the procedural bank (ignored for measured and layout banks, which are files).
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    seed: u64,
+    /// Output file (.npy, float64, repeats × 7000).
+    #[arg(long, value_name = "FILE.npy")]
+    out: PathBuf,
+}
+
+#[derive(clap::Args)]
+struct EnvelopeArgs {
+    /// An N × 7000 float64 .npy of raw recordings (e.g. from `brooks echo synth`).
+    #[arg(value_name = "FILE.npy")]
+    file: PathBuf,
+    /// Print exactly one JSON line: {"rows":[{"envelope":[56 raw bins],"observation":[50 values]}, …]}.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Args)]
+struct ExportArgs {
+    /// Bank: procedural, measured:DIR or layout:DIR.
+    #[arg(long, value_name = "BANK")]
+    bank: BankSpec,
+    /// Seed of the procedural bank (ignored for measured and layout banks).
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    seed: u64,
+    /// Repeats per cell of the procedural bank (ignored for measured and layout banks, whose
+    /// files fix it).
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    repeats: usize,
+    /// Output folder (created if needed).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+}
+
+pub fn run(args: &EchoArgs) -> Result<()> {
+    match &args.command {
+        EchoCommand::Synth(a) => synth(a),
+        EchoCommand::Envelope(a) => envelope(a),
+        EchoCommand::Bank(BankArgs {
+            command: BankCommand::Export(a),
+        }) => export(a),
+    }
+}
+
+/// Integer degrees within the grid's −45…45 (REFERENCE_MODEL §1.2): every bank source, the
+/// procedural one included, keys its cells by whole degrees.
+fn azimuth_deg(azimuth: f64, grid: &BankGrid) -> std::result::Result<i32, String> {
+    let (lo, hi) = (
+        grid.azimuths_deg.iter().copied().min().unwrap_or(0),
+        grid.azimuths_deg.iter().copied().max().unwrap_or(0),
+    );
+    if !azimuth.is_finite() || azimuth.fract() != 0.0 {
+        return Err(format!(
+            "--azimuth {azimuth}: must be a whole number of degrees (the bank's azimuths are in 1° steps)"
+        ));
+    }
+    if azimuth < lo as f64 || azimuth > hi as f64 {
+        return Err(format!(
+            "--azimuth {azimuth}: outside the bank's field of {lo}…{hi}° (REFERENCE_MODEL §1.2)"
+        ));
+    }
+    Ok(azimuth as i32)
+}
+
+/// The distance of a non-background cell: any finite value ≥ 0 for the procedural bank; a
+/// distance of the reference grid (§1.2) for file banks, returned as the grid spells it.
+fn distance_m(
+    class: EchoClass,
+    distance: Option<f64>,
+    bank: &BankSpec,
+    grid: &BankGrid,
+) -> std::result::Result<f64, String> {
+    if class == EchoClass::Background {
+        return Ok(0.0);
+    }
+    let d = distance.ok_or_else(|| format!("--distance is required for a {class}"))?;
+    if !d.is_finite() || d < 0.0 {
+        return Err(format!("--distance {d}: must be a finite number of metres ≥ 0"));
+    }
+    if *bank == BankSpec::Procedural {
+        return Ok(d);
+    }
+    let on_grid = grid.distances(class);
+    on_grid.iter().copied().find(|g| (g - d).abs() < 1e-9).ok_or_else(|| {
+        let list: Vec<String> = on_grid.iter().map(|g| g.to_string()).collect();
+        format!(
+            "{class} at {d} m is not on the reference grid of {bank} (REFERENCE_MODEL §1.2): \
+             {class} distances are {} m; use --bank procedural for other distances",
+            list.join(", ")
+        )
+    })
+}
+
+/// A file bank, opened and validated (§11.1).
+fn open_file_bank(bank: &BankSpec) -> Result<Box<dyn EchoSource>> {
+    let source: Box<dyn EchoSource> = match bank {
+        BankSpec::Procedural => return Err("internal: the procedural bank is not a file bank".into()),
+        BankSpec::Measured(dir) => Box::new(MeasuredSource::open(dir).map_err(|e| format!("cannot open {bank}: {e}"))?),
+        BankSpec::Layout(dir) => {
+            Box::new(LayoutSource::open(dir, BankGrid::reference()).map_err(|e| format!("cannot open {bank}: {e}"))?)
+        }
+    };
+    Ok(source)
+}
+
+fn synth(a: &SynthArgs) -> Result<()> {
+    let grid = BankGrid::reference();
+    let class = EchoClass::from(a.class);
+    let cell = CellId {
+        class,
+        distance_m: distance_m(class, a.distance, &a.bank, &grid)?,
+        azimuth_deg: azimuth_deg(a.azimuth, &grid)?,
+    };
+    if a.repeats == 0 {
+        return Err("--repeats must be at least 1".into());
+    }
+    let ear = Ear::from(a.ear);
+    let (m, describe) = match &a.bank {
+        BankSpec::Procedural => {
+            let source = ProceduralSource::new(ProceduralConfig {
+                seed: a.seed,
+                repeats: a.repeats,
+                ..Default::default()
+            });
+            let data = (0..a.repeats)
+                .flat_map(|r| source.recording(cell, r, ear == Ear::Left))
+                .collect();
+            let m = Matrix {
+                rows: a.repeats,
+                columns: SAMPLES,
+                data,
+            };
+            (m, source.describe())
+        }
+        bank => {
+            let source = open_file_bank(bank)?;
+            let recordings = source.recordings(cell).map_err(|e| format!("{bank}: {e}"))?;
+            let all = recordings.ear(ear);
+            if a.repeats > all.rows {
+                let plural = if all.rows == 1 { "" } else { "s" };
+                return Err(format!(
+                    "{bank} has {} repeat{plural} per cell; --repeats {} asks for more",
+                    all.rows, a.repeats
+                )
+                .into());
+            }
+            let data = all
+                .data
+                .get(..a.repeats * all.columns)
+                .ok_or_else(|| format!("{bank}: {cell}: fewer samples than its shape says"))?;
+            let m = Matrix {
+                rows: a.repeats,
+                columns: all.columns,
+                data: data.to_vec(),
+            };
+            (m, source.describe())
+        }
+    };
+    npy::write(&a.out, &m).map_err(|e| format!("{}: {e}", a.out.display()))?;
+    let ear_name = match ear {
+        Ear::Left => "left",
+        Ear::Right => "right",
+    };
+    println!(
+        "wrote {} × {} recordings of {cell}, {ear_name} ear, from {describe} to {}",
+        m.rows,
+        m.columns,
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// The cochlea's output for one recording: the 56 raw block means (before the 0.75 quiet
+/// threshold) and the percept (the first 50, thresholded and divided by 5.73), §2.
+#[derive(Serialize)]
+struct RowEnvelope {
+    envelope: Vec<f64>,
+    observation: Vec<f64>,
+}
+
+#[derive(Serialize)]
+struct Envelopes {
+    rows: Vec<RowEnvelope>,
+}
+
+fn envelope(a: &EnvelopeArgs) -> Result<()> {
+    let name = a.file.display();
+    let m = npy::read(&a.file).map_err(|e| format!("{name}: {e}"))?;
+    m.require_shape(None, Some(SAMPLES))
+        .and_then(|()| m.require_finite())
+        .map_err(|e| format!("{name}: {e}"))?;
+    let mut cochlea = Cochlea::default();
+    let bins = cochlea.config().bins.min(FULL_BINS);
+    let mut rows = Vec::with_capacity(m.rows);
+    for r in 0..m.rows {
+        let signal = m.row(r).ok_or_else(|| format!("{name}: row {r} is missing"))?;
+        let raw = cochlea.raw_envelope(signal);
+        // Inputs far beyond the recordings' range (|x| ≈ 1e3) could overflow the IIR filters:
+        // refuse rather than print `null` in the JSON.
+        if let Some(bin) = raw.iter().position(|v| !v.is_finite()) {
+            return Err(format!("{name}: row {r}: the cochlea's output overflows at bin {bin}").into());
+        }
+        let observation = raw[..bins].iter().map(|v| cochlea.observe(*v)).collect();
+        rows.push(RowEnvelope {
+            envelope: raw.to_vec(),
+            observation,
+        });
+    }
+    if a.json {
+        println!("{}", serde_json::to_string(&Envelopes { rows })?);
+        return Ok(());
+    }
+    let c = cochlea.config();
+    let bin_m = c.block_samples as f64 * METRES_PER_SAMPLE;
+    println!(
+        "{name}: {} × {SAMPLES}; bins of {} samples ({bin_m:.4} m); observation = first {bins} bins, \
+         < {} → 0, ÷ {}",
+        m.rows, c.block_samples, c.quiet_threshold, c.normaliser
+    );
+    println!("  row   max raw   at bin (m)   bins heard   sum of observation");
+    for (r, row) in rows.iter().enumerate() {
+        let (at, max) = row
+            .envelope
+            .iter()
+            .copied()
+            .enumerate()
+            .fold(
+                (0, f64::NEG_INFINITY),
+                |best, (i, v)| if v > best.1 { (i, v) } else { best },
+            );
+        let heard = row.observation.iter().filter(|v| **v > 0.0).count();
+        let sum: f64 = row.observation.iter().sum();
+        println!(
+            "{r:>5} {max:>9.3} {at:>6} ({:.2}) {heard:>9}/{bins} {sum:>14.3}",
+            at as f64 * bin_m
+        );
+    }
+    Ok(())
+}
+
+fn export(a: &ExportArgs) -> Result<()> {
+    let source: Box<dyn EchoSource> = match &a.bank {
+        BankSpec::Procedural => {
+            if a.repeats == 0 {
+                return Err("--repeats must be at least 1".into());
+            }
+            Box::new(ProceduralSource::new(ProceduralConfig {
+                seed: a.seed,
+                repeats: a.repeats,
+                ..Default::default()
+            }))
+        }
+        bank => open_file_bank(bank)?,
+    };
+    let cells = source.grid().cells().len();
+    let written = write_layout(source.as_ref(), &a.out).map_err(|e| format!("export of {}: {e}", a.bank))?;
+    println!(
+        "wrote {written} files ({cells} cells × 2 ears) from {} to {}",
+        source.describe(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bank_specs_parse() {
+        assert_eq!("procedural".parse::<BankSpec>(), Ok(BankSpec::Procedural));
+        assert_eq!(
+            "measured:/data/echoes".parse::<BankSpec>(),
+            Ok(BankSpec::Measured("/data/echoes".into()))
+        );
+        assert_eq!("layout:bank".parse::<BankSpec>(), Ok(BankSpec::Layout("bank".into())));
+        // Only the first ':' separates: Windows drives and odd folder names survive.
+        assert_eq!(
+            "layout:C:\\bank".parse::<BankSpec>(),
+            Ok(BankSpec::Layout("C:\\bank".into()))
+        );
+        for spec in ["procedural", "measured:/a/b", "layout:x"] {
+            assert_eq!(spec.parse::<BankSpec>().map(|b| b.to_string()), Ok(spec.to_string()));
+        }
+    }
+
+    #[test]
+    fn bad_bank_specs_are_refused_with_the_expected_forms() {
+        for bad in [
+            "",
+            "proc",
+            "Procedural",
+            "procedural:",
+            "procedural:x",
+            "measured",
+            "layout",
+            "disk:/x",
+        ] {
+            let err = bad.parse::<BankSpec>().unwrap_err();
+            assert!(err.contains("procedural, measured:DIR or layout:DIR"), "{bad}: {err}");
+        }
+        for bad in ["measured:", "layout:"] {
+            let err = bad.parse::<BankSpec>().unwrap_err();
+            assert!(err.contains("needs a folder"), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn azimuths_are_whole_degrees_within_the_field() {
+        let g = BankGrid::reference();
+        assert_eq!(azimuth_deg(0.0, &g), Ok(0));
+        assert_eq!(azimuth_deg(-45.0, &g), Ok(-45));
+        assert_eq!(azimuth_deg(45.0, &g), Ok(45));
+        assert!(azimuth_deg(45.5, &g).unwrap_err().contains("whole number"));
+        assert!(azimuth_deg(f64::NAN, &g).unwrap_err().contains("whole number"));
+        assert!(azimuth_deg(50.0, &g).unwrap_err().contains("-45…45"));
+        assert!(azimuth_deg(-46.0, &g).unwrap_err().contains("-45…45"));
+    }
+
+    #[test]
+    fn file_banks_take_only_grid_distances() {
+        let g = BankGrid::reference();
+        let layout = BankSpec::Layout("x".into());
+        assert_eq!(
+            distance_m(EchoClass::Pole, Some(1.1), &BankSpec::Procedural, &g),
+            Ok(1.1)
+        );
+        assert_eq!(
+            distance_m(EchoClass::Pole, Some(0.0), &BankSpec::Procedural, &g),
+            Ok(0.0)
+        );
+        assert_eq!(distance_m(EchoClass::Pole, Some(0.25), &layout, &g), Ok(0.25));
+        assert_eq!(distance_m(EchoClass::Plant, Some(1.0 + 1e-12), &layout, &g), Ok(1.0));
+        let err = distance_m(EchoClass::Plant, Some(0.25), &layout, &g).unwrap_err();
+        assert!(err.contains("0.5, 0.75, 1, 1.25, 1.5, 1.75, 2, 2.25, 2.5 m"), "{err}");
+        assert!(distance_m(EchoClass::Pole, Some(-1.0), &BankSpec::Procedural, &g).is_err());
+        assert!(distance_m(EchoClass::Pole, None, &BankSpec::Procedural, &g).is_err());
+        assert_eq!(distance_m(EchoClass::Background, Some(7.0), &layout, &g), Ok(0.0));
+        assert_eq!(distance_m(EchoClass::Background, None, &layout, &g), Ok(0.0));
+    }
+}

@@ -1,0 +1,67 @@
+//! Criterion benchmarks of one step of the training environment (REFERENCE_MODEL §5–§6):
+//! echo synthesis, cochlea, cues, both loops, body and checks, with random actions and the
+//! resets the episodes need. The bank is warmed first, so the figure is the steady state.
+
+use brooks::{BoxedBehavior, Environment, SeedTree, SelectionEnv, Sensor};
+use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
+use brooks_worlds::cochlea::Cochlea;
+use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
+use brooks_worlds::echo_bank::EchoBank;
+use brooks_worlds::echo_vr::EchoVr;
+use brooks_worlds::experiment::ExperimentSpec;
+use brooks_worlds::synthesis::windows::span_of;
+use brooks_worlds::synthesis::{EchoSynth, SynthConfig};
+use brooks_worlds::waveform::BinauralWaveform;
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use rand::Rng as _;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+fn spec() -> ExperimentSpec {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/foraging.toml");
+    let mut spec = ExperimentSpec::load(&path).expect("foraging spec");
+    // The cochlea reads 50 bins = 6250 samples; later samples cannot change the percept.
+    spec.synthesis.samples = 6250;
+    spec
+}
+
+fn bench(c: &mut Criterion) {
+    let bank = Arc::new(EchoBank::new(Box::new(ProceduralSource::new(ProceduralConfig::default())), span_of));
+    let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
+    let world = EchoVr::new(&spec(), bank.clone());
+    let mut env = SelectionEnv::new(world, Cochlea::default(), EchoCueExtractor::default(), loops, 0.02).expect("env");
+    let mut rng = SeedTree::new(1).rng();
+    let mut episode = 0u64;
+    env.reset(episode).expect("reset");
+    let mut step = |env: &mut SelectionEnv<EchoVr, Cochlea, EchoCueExtractor>, rng: &mut brooks::Rng| {
+        let action = rng.gen_range(0..2usize);
+        let done = match env.step(&action) {
+            Ok(t) => t.terminated || t.truncated,
+            Err(_) => true,
+        };
+        if done {
+            episode += 1;
+            let _ = env.reset(episode);
+        }
+    };
+    // Warm the lazy bank: every cell the task can hear gets built once.
+    for _ in 0..20_000 {
+        step(&mut env, &mut rng);
+    }
+    c.bench_function("training env step (random actions, resets included)", |b| b.iter(|| step(&mut env, &mut rng)));
+
+    let mut synth = EchoSynth::new(bank, SynthConfig { samples: 6250, ..SynthConfig::default() });
+    let world = EchoVr::new(&spec(), synth.bank().clone());
+    let objects = world.objects().to_vec();
+    let pose = brooks::Pose::from_degrees(5.5, -1.0, 80.0);
+    let mut out = BinauralWaveform::zeros();
+    c.bench_function("echo synthesis, east tunnel", |b| {
+        b.iter(|| synth.synthesize(black_box(&pose), &objects, &mut rng, &mut out).expect("synth"))
+    });
+    let mut cochlea = Cochlea::default();
+    let mut percept = cochlea.blank_percept();
+    c.bench_function("cochlea both ears, 50 bins", |b| b.iter(|| cochlea.sense(black_box(&out), &mut percept)));
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,272 @@
+//! Outcome labels of the test protocols (REFERENCE_MODEL §5.8; notebooks
+//! `Analyze_1000_eps_of_donut.ipynb` and `Analyze_1000_eps_of_SOMETHING.ipynb`).
+//!
+//! Labels are computed from the *recorded* track — the state before each action, as the
+//! reference logs hold it (the final pose is not recorded) — and from how the episode ended.
+
+use brooks::spec::{Validate, Validator};
+use brooks::Pose;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// The label of one episode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Label {
+    /// Food contact with |azimuth| ≤ the success cone (45°).
+    Success,
+    /// Ended (boundary, time limit, wide contact) on the far side: last recorded y > 0.
+    Miss,
+    /// Came close to the target, facing it, and turned away.
+    Bail,
+    /// Ended on the near side: last recorded y ≤ 0.
+    WrongWay,
+    /// A plant was hit while the target was outside the collision cone.
+    CollisionAccidental,
+    /// A plant was hit while the target was inside the collision cone (for traps: flew into it).
+    CollisionIntentional,
+}
+
+impl Label {
+    pub const ALL: [Label; 6] =
+        [Label::Success, Label::Miss, Label::Bail, Label::WrongWay, Label::CollisionAccidental, Label::CollisionIntentional];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Label::Success => "success",
+            Label::Miss => "miss",
+            Label::Bail => "bail",
+            Label::WrongWay => "wrong_way",
+            Label::CollisionAccidental => "collision_accidental",
+            Label::CollisionIntentional => "collision_intentional",
+        }
+    }
+}
+
+/// One recorded step: the pose before the action and the target seen from it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrackSample {
+    pub pose: Pose,
+    pub target_distance_m: f64,
+    /// Signed azimuth of the target, degrees (only |az| is used).
+    pub target_azimuth_deg: f64,
+}
+
+/// How the episode ended.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Ending {
+    /// The body touched the food; `azimuth_deg` is the food's azimuth at contact.
+    FoodContact { azimuth_deg: f64 },
+    /// The body touched a plant (for trap protocols the trap is a plant).
+    Collision,
+    /// A test boundary, the time limit, or any other end.
+    Other,
+}
+
+/// The thresholds of a protocol.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LabelRules {
+    /// The target is a trap (no success; collision intent is judged against it).
+    #[serde(default)]
+    pub trap: bool,
+    pub success_cone_deg: f64,
+    /// Bail: at any recorded step the target was nearer than this …
+    pub bail_distance_m: f64,
+    /// … and within this |azimuth| (maze tests 0.5 m / 10°, trap tests 1.5 m / 30°).
+    pub bail_cone_deg: f64,
+    /// A collision is intentional when the target's |azimuth| at the last recorded pose is
+    /// below this (45°).
+    pub intentional_cone_deg: f64,
+    /// Relaxed success (the notebooks' post-hoc relabelling): some recorded step had the
+    /// target nearer than this and within `relaxed_cone_deg`.
+    pub relaxed_distance_m: f64,
+    pub relaxed_cone_deg: f64,
+}
+
+impl LabelRules {
+    pub const MAZE: Self = Self {
+        trap: false,
+        success_cone_deg: 45.0,
+        bail_distance_m: 0.5,
+        bail_cone_deg: 10.0,
+        intentional_cone_deg: 45.0,
+        relaxed_distance_m: 0.4,
+        relaxed_cone_deg: 45.0,
+    };
+    pub const TRAP: Self = Self { trap: true, bail_distance_m: 1.5, bail_cone_deg: 30.0, ..Self::MAZE };
+}
+
+impl Validate for LabelRules {
+    fn validate(&self, v: &mut Validator) {
+        for (key, value) in [
+            ("success_cone_deg", self.success_cone_deg),
+            ("bail_cone_deg", self.bail_cone_deg),
+            ("intentional_cone_deg", self.intentional_cone_deg),
+            ("relaxed_cone_deg", self.relaxed_cone_deg),
+        ] {
+            v.within(key, value, 0.0, 180.0);
+        }
+        v.within("bail_distance_m", self.bail_distance_m, 0.0, 100.0);
+        v.within("relaxed_distance_m", self.relaxed_distance_m, 0.0, 100.0);
+    }
+}
+
+/// The labelled outcome.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Outcome {
+    pub label: Label,
+    /// Success, or (not a trap) a recorded step met the relaxed-success condition.
+    pub relaxed_success: bool,
+}
+
+/// Success: a food contact within the success cone.
+pub fn is_success(rules: &LabelRules, ending: Ending) -> bool {
+    !rules.trap && matches!(ending, Ending::FoodContact { azimuth_deg } if azimuth_deg.abs() <= rules.success_cone_deg)
+}
+
+/// Bail: the target was ever near and ahead, strictly within the thresholds.
+pub fn is_bail(rules: &LabelRules, track: &[TrackSample]) -> bool {
+    track.iter().any(|s| s.target_distance_m < rules.bail_distance_m && s.target_azimuth_deg.abs() < rules.bail_cone_deg)
+}
+
+/// Miss or wrong-way, by the last recorded y.
+pub fn side(track: &[TrackSample]) -> Label {
+    match track.last() {
+        Some(s) if s.pose.y_m > 0.0 => Label::Miss,
+        _ => Label::WrongWay,
+    }
+}
+
+/// Intentional or accidental, by the target's azimuth at the last recorded pose.
+pub fn collision_kind(rules: &LabelRules, track: &[TrackSample]) -> Label {
+    match track.last() {
+        Some(s) if s.target_azimuth_deg.abs() < rules.intentional_cone_deg => Label::CollisionIntentional,
+        _ => Label::CollisionAccidental,
+    }
+}
+
+/// The relaxed-success condition on the track.
+pub fn is_relaxed_success(rules: &LabelRules, track: &[TrackSample]) -> bool {
+    !rules.trap
+        && track.iter().any(|s| s.target_distance_m < rules.relaxed_distance_m && s.target_azimuth_deg.abs() < rules.relaxed_cone_deg)
+}
+
+/// The label of an episode: success; else a collision (accidental or intentional); else
+/// miss or wrong-way by the last recorded y, overridden by bail.
+pub fn label(rules: &LabelRules, track: &[TrackSample], ending: Ending) -> Outcome {
+    let success = is_success(rules, ending);
+    let label = if success {
+        Label::Success
+    } else if ending == Ending::Collision {
+        collision_kind(rules, track)
+    } else if is_bail(rules, track) {
+        Label::Bail
+    } else {
+        side(track)
+    };
+    Outcome { label, relaxed_success: success || (label != Label::CollisionIntentional && label != Label::CollisionAccidental && is_relaxed_success(rules, track)) }
+}
+
+/// Rates of a battery, keyed as the CLI's `--json` line: every label, `collision` (both
+/// kinds) and `relaxed_success`.
+pub fn rates(outcomes: &[Outcome]) -> BTreeMap<&'static str, f64> {
+    let n = outcomes.len().max(1) as f64;
+    let count = |f: &dyn Fn(&Outcome) -> bool| outcomes.iter().filter(|o| f(o)).count() as f64 / n;
+    let mut out = BTreeMap::new();
+    for l in Label::ALL {
+        out.insert(l.name(), count(&|o: &Outcome| o.label == l));
+    }
+    out.insert(
+        "collision",
+        count(&|o: &Outcome| matches!(o.label, Label::CollisionAccidental | Label::CollisionIntentional)),
+    );
+    out.insert("relaxed_success", count(&|o: &Outcome| o.relaxed_success));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(x: f64, y: f64, d: f64, az: f64) -> TrackSample {
+        TrackSample { pose: Pose::new(x, y, 0.0), target_distance_m: d, target_azimuth_deg: az }
+    }
+
+    /// A track down the south tunnel and up the east one, ending at (5.5, y_end).
+    fn track(y_end: f64, nearest: (f64, f64)) -> Vec<TrackSample> {
+        vec![at(0.0, -5.5, 6.0, 40.0), at(5.5, -3.0, 3.0, 5.0), at(5.5, 0.5, nearest.0, nearest.1), at(5.5, y_end, 2.0, 120.0)]
+    }
+
+    #[test]
+    fn success_needs_contact_within_the_cone() {
+        let r = LabelRules::MAZE;
+        assert!(is_success(&r, Ending::FoodContact { azimuth_deg: -45.0 }));
+        assert!(!is_success(&r, Ending::FoodContact { azimuth_deg: 46.0 }));
+        assert!(!is_success(&LabelRules::TRAP, Ending::FoodContact { azimuth_deg: 0.0 }));
+        let o = label(&r, &track(1.0, (1.0, 3.0)), Ending::FoodContact { azimuth_deg: 12.0 });
+        assert_eq!(o, Outcome { label: Label::Success, relaxed_success: true });
+    }
+
+    #[test]
+    fn a_wide_contact_is_labelled_by_its_side() {
+        let o = label(&LabelRules::MAZE, &track(1.0, (1.0, 3.0)), Ending::FoodContact { azimuth_deg: 60.0 });
+        assert_eq!(o.label, Label::Miss);
+    }
+
+    #[test]
+    fn miss_and_wrong_way_follow_the_last_recorded_y() {
+        assert_eq!(label(&LabelRules::MAZE, &track(4.5, (1.0, 3.0)), Ending::Other).label, Label::Miss);
+        assert_eq!(label(&LabelRules::MAZE, &track(-0.2, (1.0, 3.0)), Ending::Other).label, Label::WrongWay);
+        assert_eq!(side(&[]), Label::WrongWay);
+    }
+
+    #[test]
+    fn bail_overrides_the_side_with_strict_thresholds() {
+        let r = LabelRules::MAZE;
+        assert_eq!(label(&r, &track(4.5, (0.45, 8.0)), Ending::Other).label, Label::Bail);
+        assert_eq!(label(&r, &track(4.5, (0.5, 8.0)), Ending::Other).label, Label::Miss, "0.5 m is not < 0.5 m");
+        assert_eq!(label(&r, &track(4.5, (0.3, 10.0)), Ending::Other).label, Label::Miss, "10° is not < 10°");
+        // The trap protocol's looser thresholds.
+        assert_eq!(label(&LabelRules::TRAP, &track(4.5, (1.4, 25.0)), Ending::Other).label, Label::Bail);
+        assert_eq!(label(&LabelRules::MAZE, &track(4.5, (1.4, 25.0)), Ending::Other).label, Label::Miss);
+    }
+
+    #[test]
+    fn collisions_are_intentional_when_the_target_was_ahead() {
+        let mut t = track(1.0, (1.0, 3.0));
+        t.last_mut().unwrap().target_azimuth_deg = 20.0;
+        assert_eq!(label(&LabelRules::TRAP, &t, Ending::Collision).label, Label::CollisionIntentional);
+        t.last_mut().unwrap().target_azimuth_deg = -50.0;
+        let o = label(&LabelRules::TRAP, &t, Ending::Collision);
+        assert_eq!(o, Outcome { label: Label::CollisionAccidental, relaxed_success: false });
+        // A collision is never relabelled bail, whatever came before.
+        let t = track(1.0, (0.2, 1.0));
+        assert!(matches!(label(&LabelRules::MAZE, &t, Ending::Collision).label, Label::CollisionAccidental));
+    }
+
+    #[test]
+    fn relaxed_success_counts_a_close_frontal_pass() {
+        let o = label(&LabelRules::MAZE, &track(4.5, (0.35, 30.0)), Ending::Other);
+        assert_eq!(o, Outcome { label: Label::Miss, relaxed_success: true });
+        let o = label(&LabelRules::MAZE, &track(4.5, (0.35, 50.0)), Ending::Other);
+        assert!(!o.relaxed_success);
+        assert!(!label(&LabelRules::TRAP, &track(4.5, (0.35, 5.0)), Ending::Other).relaxed_success);
+    }
+
+    #[test]
+    fn rates_sum_to_one_over_the_labels() {
+        let outcomes = [
+            Outcome { label: Label::Success, relaxed_success: true },
+            Outcome { label: Label::Miss, relaxed_success: true },
+            Outcome { label: Label::CollisionIntentional, relaxed_success: false },
+            Outcome { label: Label::WrongWay, relaxed_success: false },
+        ];
+        let r = rates(&outcomes);
+        let total: f64 = Label::ALL.iter().map(|l| r[l.name()]).sum();
+        assert!((total - 1.0).abs() < 1e-12);
+        assert_eq!(r["collision"], 0.25);
+        assert_eq!(r["relaxed_success"], 0.5);
+    }
+}

@@ -1,0 +1,78 @@
+//! The experiment specs of `specs/experiments` load, and a short battery of the box maze runs
+//! end to end with the bat's loops, deterministically and whatever the number of threads.
+
+use brooks::{Agent, AssemblyError, BinauralEnvelope, BoxedBehavior};
+use brooks_arbiters::{EchoRule, EchoRuleConfig, Oracle};
+use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
+use brooks_worlds::battery::{run_battery, BatteryConfig};
+use brooks_worlds::cochlea::Cochlea;
+use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
+use brooks_worlds::echo_bank::EchoBank;
+use brooks_worlds::experiment::ExperimentSpec;
+use brooks_worlds::synthesis::windows::span_of;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+fn spec(name: &str) -> ExperimentSpec {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments").join(format!("{name}.toml"));
+    ExperimentSpec::load(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn bank() -> Arc<EchoBank> {
+    Arc::new(EchoBank::new(Box::new(ProceduralSource::new(ProceduralConfig::default())), span_of))
+}
+
+type Arb = Box<dyn brooks::Arbiter<BinauralEnvelope, EchoCues> + Send>;
+
+fn agent(arbiter: Arb) -> Result<Agent<Cochlea, EchoCueExtractor, Arb>, AssemblyError> {
+    let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
+    Agent::new(Cochlea::default(), EchoCueExtractor::default(), loops, arbiter, 0.02)
+}
+
+#[test]
+fn every_experiment_spec_loads() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") && !path.file_name().unwrap().to_string_lossy().contains("train") {
+            ExperimentSpec::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            n += 1;
+        }
+    }
+    assert!(n >= 6);
+}
+
+#[test]
+fn a_bad_spec_names_the_file_key_and_reason() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/box-maze.toml");
+    let text = std::fs::read_to_string(path).unwrap().replace("time_limit_steps = 600", "time_limit_steps = 0");
+    let err = ExperimentSpec::parse(&text, "box-maze.toml").unwrap_err().to_string();
+    assert!(err.contains("box-maze.toml") && err.contains("task.time_limit_steps") && err.contains("at least 1"), "{err}");
+    let text = text.replace("time_limit_steps = 0", "time_limit_steps = 600\ntime_limit_s = 12");
+    let err = ExperimentSpec::parse(&text, "box-maze.toml").unwrap_err().to_string();
+    assert!(err.contains("time_limit_s"), "{err}");
+}
+
+#[test]
+fn a_box_maze_battery_runs_and_does_not_depend_on_the_thread_count() {
+    let spec = spec("box-maze");
+    let bank = bank();
+    let config = BatteryConfig::new(6, 7);
+    let make = || agent(Box::new(Oracle::default()));
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let a = one.install(|| run_battery(&spec, bank.clone(), make, &config)).unwrap();
+    let b = two.install(|| run_battery(&spec, bank.clone(), make, &config)).unwrap();
+    assert_eq!(a.episodes, b.episodes);
+    assert_eq!(a.episodes.len(), 6);
+    let rates = a.rates();
+    println!("oracle, 6 episodes: {rates:?}");
+    for e in &a.episodes {
+        assert_eq!(e.selections.len() as u64, e.steps);
+        assert!(e.steps > 10, "an episode of {} steps", e.steps);
+    }
+    // The echo-only rule runs too.
+    let rule = run_battery(&spec, bank, || agent(Box::new(EchoRule::new::<EchoCues>(EchoRuleConfig::default()).unwrap())), &config).unwrap();
+    println!("rule, 6 episodes: {:?}", rule.rates());
+}
