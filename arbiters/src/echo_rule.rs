@@ -21,7 +21,10 @@ pub struct EchoRuleConfig {
 
 impl Default for EchoRuleConfig {
     fn default() -> Self {
-        Self { max_packet_bins: 4, max_onset_bin: 36 }
+        Self {
+            max_packet_bins: 4,
+            max_onset_bin: 36,
+        }
     }
 }
 
@@ -35,12 +38,16 @@ pub struct EchoRule {
 impl EchoRule {
     /// `None` if the cue frame has no `onset_bin`.
     pub fn new<F: CueFrame>(config: EchoRuleConfig) -> Option<Self> {
-        Some(Self { config, onset_cue: F::index_of("onset_bin")? })
+        Some(Self {
+            config,
+            onset_cue: F::index_of("onset_bin")?,
+        })
     }
 
     /// Bins loud in either ear from `onset`, until the first quiet bin.
     pub fn packet_bins(percept: &BinauralEnvelope, onset: usize) -> usize {
-        let loud = |i: usize| percept.left.get(i).is_some_and(|v| *v > 0.0) || percept.right.get(i).is_some_and(|v| *v > 0.0);
+        let loud =
+            |i: usize| percept.left.get(i).is_some_and(|v| *v > 0.0) || percept.right.get(i).is_some_and(|v| *v > 0.0);
         (onset..percept.bins()).take_while(|&i| loud(i)).count()
     }
 }

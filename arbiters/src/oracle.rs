@@ -17,7 +17,10 @@ pub struct OracleConfig {
 
 impl Default for OracleConfig {
     fn default() -> Self {
-        Self { range_m: 2.5, half_angle_deg: 45.0 }
+        Self {
+            range_m: 2.5,
+            half_angle_deg: 45.0,
+        }
     }
 }
 

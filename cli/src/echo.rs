@@ -10,18 +10,16 @@
 //! Thin: the bank sources, the cochlea and the `.npy` format are `brooks_worlds`'; this file
 //! only parses, checks the user's numbers against the bank grid and prints.
 
+use crate::bat::BankSpec;
 use brooks_worlds::cochlea::{Cochlea, FULL_BINS};
-use brooks_worlds::echo_bank::layout::{write_layout, LayoutSource};
-use brooks_worlds::echo_bank::measured::MeasuredSource;
+use brooks_worlds::echo_bank::layout::write_layout;
 use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
 use brooks_worlds::echo_bank::{BankGrid, CellId, Ear, EchoClass, EchoSource};
 use brooks_worlds::npy::{self, Matrix};
 use brooks_worlds::waveform::{METRES_PER_SAMPLE, SAMPLES};
 use serde::Serialize;
 use std::error::Error;
-use std::fmt;
 use std::path::PathBuf;
-use std::str::FromStr;
 
 type Result<T> = std::result::Result<T, Box<dyn Error>>;
 
@@ -54,50 +52,6 @@ enum BankCommand {
     /// Write every cell of a bank in the authors' layout `<class>/<DIST>_<AZ>/{left,right}.npy`.
     /// The procedural bank at 5 repeats is about 1 GB (3640 files).
     Export(ExportArgs),
-}
-
-/// Where recordings come from (REFERENCE_MODEL §11.1): `procedural`, `measured:DIR` or
-/// `layout:DIR`.
-#[derive(Clone, Debug, PartialEq)]
-pub enum BankSpec {
-    /// The embedded generator: any distance and integer azimuth, seeded.
-    Procedural,
-    /// The real one-ear recordings (`pole-1m.npy`, …) extended over the grid.
-    Measured(PathBuf),
-    /// A folder in the authors' layout.
-    Layout(PathBuf),
-}
-
-impl FromStr for BankSpec {
-    type Err = String;
-
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        let folder = |kind: &str, dir: &str| {
-            if dir.is_empty() {
-                Err(format!("bank '{s}': {kind}: needs a folder, e.g. {kind}:/data/bank"))
-            } else {
-                Ok(PathBuf::from(dir))
-            }
-        };
-        match s.split_once(':') {
-            None if s == "procedural" => Ok(BankSpec::Procedural),
-            Some(("measured", dir)) => folder("measured", dir).map(BankSpec::Measured),
-            Some(("layout", dir)) => folder("layout", dir).map(BankSpec::Layout),
-            _ => Err(format!(
-                "unknown bank '{s}': expected procedural, measured:DIR or layout:DIR"
-            )),
-        }
-    }
-}
-
-impl fmt::Display for BankSpec {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            BankSpec::Procedural => f.write_str("procedural"),
-            BankSpec::Measured(dir) => write!(f, "measured:{}", dir.display()),
-            BankSpec::Layout(dir) => write!(f, "layout:{}", dir.display()),
-        }
-    }
 }
 
 /// The classes of the bank, as spelled on the command line.
@@ -256,14 +210,10 @@ fn distance_m(
 
 /// A file bank, opened and validated (§11.1).
 fn open_file_bank(bank: &BankSpec) -> Result<Box<dyn EchoSource>> {
-    let source: Box<dyn EchoSource> = match bank {
-        BankSpec::Procedural => return Err("internal: the procedural bank is not a file bank".into()),
-        BankSpec::Measured(dir) => Box::new(MeasuredSource::open(dir).map_err(|e| format!("cannot open {bank}: {e}"))?),
-        BankSpec::Layout(dir) => {
-            Box::new(LayoutSource::open(dir, BankGrid::reference()).map_err(|e| format!("cannot open {bank}: {e}"))?)
-        }
-    };
-    Ok(source)
+    match bank {
+        BankSpec::Procedural => Err("internal: the procedural bank is not a file bank".into()),
+        bank => Ok(bank.source(ProceduralConfig::default())?),
+    }
 }
 
 fn synth(a: &SynthArgs) -> Result<()> {
@@ -428,45 +378,6 @@ fn export(a: &ExportArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn bank_specs_parse() {
-        assert_eq!("procedural".parse::<BankSpec>(), Ok(BankSpec::Procedural));
-        assert_eq!(
-            "measured:/data/echoes".parse::<BankSpec>(),
-            Ok(BankSpec::Measured("/data/echoes".into()))
-        );
-        assert_eq!("layout:bank".parse::<BankSpec>(), Ok(BankSpec::Layout("bank".into())));
-        // Only the first ':' separates: Windows drives and odd folder names survive.
-        assert_eq!(
-            "layout:C:\\bank".parse::<BankSpec>(),
-            Ok(BankSpec::Layout("C:\\bank".into()))
-        );
-        for spec in ["procedural", "measured:/a/b", "layout:x"] {
-            assert_eq!(spec.parse::<BankSpec>().map(|b| b.to_string()), Ok(spec.to_string()));
-        }
-    }
-
-    #[test]
-    fn bad_bank_specs_are_refused_with_the_expected_forms() {
-        for bad in [
-            "",
-            "proc",
-            "Procedural",
-            "procedural:",
-            "procedural:x",
-            "measured",
-            "layout",
-            "disk:/x",
-        ] {
-            let err = bad.parse::<BankSpec>().unwrap_err();
-            assert!(err.contains("procedural, measured:DIR or layout:DIR"), "{bad}: {err}");
-        }
-        for bad in ["measured:", "layout:"] {
-            let err = bad.parse::<BankSpec>().unwrap_err();
-            assert!(err.contains("needs a folder"), "{bad}: {err}");
-        }
-    }
 
     #[test]
     fn azimuths_are_whole_degrees_within_the_field() {

@@ -3,9 +3,7 @@
 //! Thin by design: each subcommand parses its flags, calls the libraries and prints. Errors
 //! become one line on stderr and exit code 1 (2 for bad usage, from clap).
 
-mod demo;
-mod echo;
-
+use brooks_cli::{bench, demo, echo, run};
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -22,10 +20,14 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run the bat's loops on the toy corridor world under several arbiters and print outcome rates.
-    Demo(demo::DemoArgs),
+    /// Run a battery of an experiment (specs/experiments/*.toml) with a non-learned arbiter.
+    Run(run::RunArgs),
     /// Inspect EchoVR's echoes: synthesise raw recordings, run the cochlea over them, export banks.
     Echo(echo::EchoArgs),
+    /// Time the hot paths in this process.
+    Bench(bench::BenchArgs),
+    /// Run the bat's loops on the toy corridor world under several arbiters and print outcome rates.
+    Demo(demo::DemoArgs),
 }
 
 fn main() -> ExitCode {
@@ -35,8 +37,10 @@ fn main() -> ExitCode {
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Demo(args) => demo::run(&args),
+        Command::Run(args) => run::run(&args),
         Command::Echo(args) => echo::run(&args),
+        Command::Bench(args) => bench::run(&args),
+        Command::Demo(args) => demo::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -42,3 +42,97 @@ fn bad_flags_exit_with_usage_error() {
     let out = brooks().args(["demo", "--episodes", "many"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn run_prints_the_rates_of_a_short_battery() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/experiments/box-maze.toml");
+    let out = brooks()
+        .args([
+            "run",
+            spec,
+            "--arbiter",
+            "oracle",
+            "--episodes",
+            "3",
+            "--seed",
+            "2",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json = last_json_line(&out.stdout);
+    assert_eq!(json["experiment"], "box-maze");
+    assert_eq!(json["episodes"], 3);
+    let rates = &json["rates"];
+    for key in [
+        "success",
+        "relaxed_success",
+        "collision",
+        "collision_accidental",
+        "collision_intentional",
+        "miss",
+        "bail",
+        "wrong_way",
+    ] {
+        assert!(rates[key].is_number(), "missing {key}: {rates}");
+    }
+    let labels: f64 = [
+        "success",
+        "miss",
+        "bail",
+        "wrong_way",
+        "collision_accidental",
+        "collision_intentional",
+    ]
+    .iter()
+    .map(|k| rates[*k].as_f64().unwrap())
+    .sum();
+    assert!((labels - 1.0).abs() < 1e-9);
+}
+
+#[test]
+fn run_writes_a_trace_and_refuses_unknown_arbiters() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("t.jsonl");
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/experiments/box-maze.toml");
+    let out = brooks()
+        .args([
+            "run",
+            spec,
+            "--arbiter",
+            "rule",
+            "--episodes",
+            "2",
+            "--trace",
+            trace.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&trace).unwrap();
+    assert_eq!(
+        text.lines().filter(|l| l.starts_with("{\"type\":\"episode\"")).count(),
+        2
+    );
+    assert_eq!(text.lines().filter(|l| l.starts_with("{\"type\":\"end\"")).count(), 2);
+    let bad = brooks().args(["run", spec, "--arbiter", "sen"]).output().unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    let missing = brooks().args(["run", "nope.toml"]).output().unwrap();
+    assert_eq!(missing.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("nope.toml"));
+}
+
+#[test]
+fn bench_env_prints_its_speed() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/experiments/foraging.toml");
+    let out = brooks()
+        .args([
+            "bench", "env", "--steps", "50", "--warmup", "10", "--spec", spec, "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json = last_json_line(&out.stdout);
+    assert!(json["steps_per_s"].as_f64().unwrap() > 0.0 && json["us_per_step"].as_f64().unwrap() > 0.0);
+}

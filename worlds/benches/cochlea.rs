@@ -1,7 +1,9 @@
-//! Criterion benchmarks of the cochlea (REFERENCE_MODEL §2): both ears of one call.
+//! Criterion benchmarks of the cochlea (REFERENCE_MODEL §2): both ears of one call, and
+//! the summation filter of echo synthesis.
 
 use brooks::Sensor;
 use brooks_worlds::cochlea::Cochlea;
+use brooks_worlds::filters::BANDPASS2_20_80K;
 use brooks_worlds::waveform::{BinauralWaveform, SAMPLES};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 
@@ -39,6 +41,10 @@ fn cochlea(c: &mut Criterion) {
     let mut percept = cochlea.blank_percept();
     c.bench_function("cochlea both ears (50-bin percept)", |b| {
         b.iter(|| cochlea.sense(black_box(&wave), &mut percept));
+    });
+    let mut w = wave.clone();
+    c.bench_function("band-pass 2 both ears (6250 samples)", |b| {
+        b.iter(|| BANDPASS2_20_80K.filter_pair(black_box(&mut w.left[..6250]), &mut w.right[..6250]));
     });
 }
 

@@ -26,7 +26,10 @@ fn spec() -> ExperimentSpec {
 }
 
 fn bench(c: &mut Criterion) {
-    let bank = Arc::new(EchoBank::new(Box::new(ProceduralSource::new(ProceduralConfig::default())), span_of));
+    let bank = Arc::new(EchoBank::new(
+        Box::new(ProceduralSource::new(ProceduralConfig::default())),
+        span_of,
+    ));
     let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
     let world = EchoVr::new(&spec(), bank.clone());
     let mut env = SelectionEnv::new(world, Cochlea::default(), EchoCueExtractor::default(), loops, 0.02).expect("env");
@@ -48,19 +51,33 @@ fn bench(c: &mut Criterion) {
     for _ in 0..20_000 {
         step(&mut env, &mut rng);
     }
-    c.bench_function("training env step (random actions, resets included)", |b| b.iter(|| step(&mut env, &mut rng)));
+    c.bench_function("training env step (random actions, resets included)", |b| {
+        b.iter(|| step(&mut env, &mut rng))
+    });
 
-    let mut synth = EchoSynth::new(bank, SynthConfig { samples: 6250, ..SynthConfig::default() });
+    let mut synth = EchoSynth::new(
+        bank,
+        SynthConfig {
+            samples: 6250,
+            ..SynthConfig::default()
+        },
+    );
     let world = EchoVr::new(&spec(), synth.bank().clone());
     let objects = world.objects().to_vec();
     let pose = brooks::Pose::from_degrees(5.5, -1.0, 80.0);
     let mut out = BinauralWaveform::zeros();
     c.bench_function("echo synthesis, east tunnel", |b| {
-        b.iter(|| synth.synthesize(black_box(&pose), &objects, &mut rng, &mut out).expect("synth"))
+        b.iter(|| {
+            synth
+                .synthesize(black_box(&pose), &objects, &mut rng, &mut out)
+                .expect("synth")
+        })
     });
     let mut cochlea = Cochlea::default();
     let mut percept = cochlea.blank_percept();
-    c.bench_function("cochlea both ears, 50 bins", |b| b.iter(|| cochlea.sense(black_box(&out), &mut percept)));
+    c.bench_function("cochlea both ears, 50 bins", |b| {
+        b.iter(|| cochlea.sense(black_box(&out), &mut percept))
+    });
 }
 
 criterion_group!(benches, bench);

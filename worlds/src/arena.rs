@@ -23,7 +23,11 @@ fn linspace(a: f64, b: f64, n: usize) -> impl Iterator<Item = f64> {
 }
 
 fn plant(x_m: f64, y_m: f64) -> Object {
-    Object { x_m, y_m, class: EchoClass::Plant }
+    Object {
+        x_m,
+        y_m,
+        class: EchoClass::Plant,
+    }
 }
 
 impl ArenaKind {
@@ -64,7 +68,10 @@ mod tests {
     fn the_box_has_228_entries_with_duplicated_corners() {
         let p = ArenaKind::Box.plants();
         assert_eq!(p.len(), 228);
-        let mut distinct: Vec<(i64, i64)> = p.iter().map(|o| ((o.x_m * 1e6).round() as i64, (o.y_m * 1e6).round() as i64)).collect();
+        let mut distinct: Vec<(i64, i64)> = p
+            .iter()
+            .map(|o| ((o.x_m * 1e6).round() as i64, (o.y_m * 1e6).round() as i64))
+            .collect();
         distinct.sort();
         distinct.dedup();
         assert_eq!(distinct.len(), 220);

@@ -12,7 +12,10 @@ use crate::echo_vr::{EchoInfo, EchoVr};
 use crate::experiment::ExperimentSpec;
 use crate::outcome::{self, Ending, Outcome, TrackSample};
 use brooks::trace::{EpisodeEnd, StepRecord, TraceError};
-use brooks::{run_episode, Agent, Arbiter, AssemblyError, BinauralEnvelope, Choice, CueExtractor, EpisodeError, Event, JsonlTrace, SeedTree, TraceSink};
+use brooks::{
+    run_episode, Agent, Arbiter, AssemblyError, BinauralEnvelope, Choice, CueExtractor, EpisodeError, Event,
+    JsonlTrace, SeedTree, TraceSink,
+};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -53,7 +56,14 @@ pub struct BatteryConfig {
 
 impl BatteryConfig {
     pub fn new(episodes: u64, seed: u64) -> Self {
-        Self { episodes, seed, trace: TraceMode::None, trace_percepts: false, max_attempts_per_episode: 20, shard: (0, 1) }
+        Self {
+            episodes,
+            seed,
+            trace: TraceMode::None,
+            trace_percepts: false,
+            max_attempts_per_episode: 20,
+            shard: (0, 1),
+        }
     }
 }
 
@@ -98,6 +108,9 @@ impl BatteryReport {
     }
 }
 
+/// A kept episode and its JSON Lines trace (empty when not traced).
+type Kept = (EpisodeResult, Vec<u8>);
+
 /// Collects what labelling needs while an episode runs.
 #[derive(Default)]
 struct Collector {
@@ -109,7 +122,11 @@ struct Collector {
 
 impl Collector {
     fn sample(info: &EchoInfo) -> TrackSample {
-        TrackSample { pose: info.pose, target_distance_m: info.target_distance_m, target_azimuth_deg: info.target_azimuth_deg }
+        TrackSample {
+            pose: info.pose,
+            target_distance_m: info.target_distance_m,
+            target_azimuth_deg: info.target_azimuth_deg,
+        }
     }
 }
 
@@ -161,13 +178,17 @@ where
     let root = SeedTree::new(config.seed).child("episode");
     let (shard, shards) = (config.shard.0, config.shard.1.max(1));
     let wanted = config.episodes;
-    let max_attempts = wanted.saturating_mul(config.max_attempts_per_episode.max(1)).max(wanted);
-    let mut kept: Vec<(EpisodeResult, Vec<u8>)> = Vec::new();
+    let max_attempts = wanted
+        .saturating_mul(config.max_attempts_per_episode.max(1))
+        .max(wanted);
+    let mut kept: Vec<Kept> = Vec::new();
     let mut next = 0u64;
     while (kept.len() as u64) < wanted && next < max_attempts {
         // Enough attempts to finish if most are acceptable, at least one per thread.
         let missing = wanted - kept.len() as u64;
-        let batch = missing.max(rayon::current_num_threads() as u64).min(max_attempts - next);
+        let batch = missing
+            .max(rayon::current_num_threads() as u64)
+            .min(max_attempts - next);
         let indices: Vec<u64> = (next..next + batch).collect();
         next += batch;
         let trace_budget = match config.trace {
@@ -175,7 +196,7 @@ where
             TraceMode::First(n) => n.saturating_sub(kept.len() as u64),
             TraceMode::All => u64::MAX,
         };
-        let results: Vec<Result<Option<(EpisodeResult, Vec<u8>)>, BatteryError>> = indices
+        let results: Vec<Result<Option<Kept>, BatteryError>> = indices
             .par_iter()
             .filter(|k| **k % shards == shard)
             .map_init(
@@ -198,7 +219,11 @@ where
         }
     }
     if (kept.len() as u64) < wanted && shards == 1 {
-        return Err(BatteryError::TooFewAcceptable { kept: kept.len() as u64, wanted, attempts: next });
+        return Err(BatteryError::TooFewAcceptable {
+            kept: kept.len() as u64,
+            wanted,
+            attempts: next,
+        });
     }
     let mut traces = Vec::new();
     let mut traced = 0u64;
@@ -215,7 +240,12 @@ where
         }
         episodes.push(result);
     }
-    Ok(BatteryReport { experiment: spec.name.clone(), attempts: next, episodes, traces })
+    Ok(BatteryReport {
+        experiment: spec.name.clone(),
+        attempts: next,
+        episodes,
+        traces,
+    })
 }
 
 fn run_one<X, A>(
@@ -226,7 +256,7 @@ fn run_one<X, A>(
     seed: SeedTree,
     trace: bool,
     percepts: bool,
-) -> Result<Option<(EpisodeResult, Vec<u8>)>, BatteryError>
+) -> Result<Option<Kept>, BatteryError>
 where
     X: CueExtractor<BinauralEnvelope>,
     X::Frame: Serialize,
@@ -249,7 +279,9 @@ where
         _ => Ending::Other,
     };
     let timed_out = summary.end.truncated;
-    if (timed_out && spec.protocol.redraw_timeouts) || (spec.protocol.successes_only && !outcome::is_success(&spec.protocol.labels, ending)) {
+    if (timed_out && spec.protocol.redraw_timeouts)
+        || (spec.protocol.successes_only && !outcome::is_success(&spec.protocol.labels, ending))
+    {
         return Ok(None);
     }
     let outcome = outcome::label(&spec.protocol.labels, &collector.track, ending);

@@ -7,8 +7,9 @@
 //! 0.4167 ms, 0.0708 m) → bins below the quiet threshold 0.75 set to 0 → the first 50 bins
 //! divided by glomax = 5.73. Both ears run in lock-step through the same filters.
 
-use crate::filters::{BANDPASS4_20_80K, LOWPASS2_1K};
-use crate::gammatone::Gammatone;
+use crate::compress::Compressor;
+use crate::filters::{PairState, BANDPASS4_20_80K, LOWPASS2_1K};
+use crate::gammatone::{Gammatone, GammatoneState};
 use crate::waveform::{BinauralWaveform, SAMPLES, SAMPLE_RATE_HZ};
 use brooks::{BinauralEnvelope, Sensor};
 use serde::{Deserialize, Serialize};
@@ -51,18 +52,21 @@ impl Default for CochleaConfig {
 pub struct Cochlea {
     config: CochleaConfig,
     gammatone: Gammatone,
-    input: [Vec<f64>; 2],
-    output: [Vec<f64>; 2],
+    compressor: Compressor,
+    /// One block of gammatone output, both ears (left block, then right block).
+    scratch: Vec<f64>,
 }
 
 impl Cochlea {
     pub fn new(config: CochleaConfig) -> Self {
         let gammatone = Gammatone::new(config.centre_hz, SAMPLE_RATE_HZ, SAMPLES);
+        let scratch = vec![0.0; 2 * config.block_samples.max(1)];
+        let compressor = Compressor::new(config.exponent);
         Self {
             config,
             gammatone,
-            input: [vec![0.0; SAMPLES], vec![0.0; SAMPLES]],
-            output: [vec![0.0; SAMPLES], vec![0.0; SAMPLES]],
+            compressor,
+            scratch,
         }
     }
 
@@ -73,24 +77,47 @@ impl Cochlea {
     /// Raw block means (before the quiet threshold) of both ears over the first
     /// `left_out.len()` bins. Only the samples those bins cover are processed: the filters
     /// are causal, so later samples cannot change them.
+    ///
+    /// The stages run block by block (125 samples, so the working set stays in L1): band-pass,
+    /// gammatone, compression, then the low-pass and the block mean. Filter states carry over from
+    /// block to block, so the result is that of whole-signal filtering.
     pub fn raw_envelope_pair(&mut self, left: &[f64], right: &[f64], left_out: &mut [f64], right_out: &mut [f64]) {
         let block = self.config.block_samples.max(1);
-        let bins = left_out.len().min(right_out.len()).min(SAMPLES / block);
-        let n = (bins * block).min(left.len()).min(right.len());
-        let [in_l, in_r] = &mut self.input;
-        in_l[..n].copy_from_slice(&left[..n]);
-        in_r[..n].copy_from_slice(&right[..n]);
-        BANDPASS4_20_80K.filter_pair(&mut in_l[..n], &mut in_r[..n]);
-        let [out_l, out_r] = &mut self.output;
-        self.gammatone
-            .filter_pair(&in_l[..n], &in_r[..n], &mut out_l[..n], &mut out_r[..n]);
-        let e = self.config.exponent;
-        for v in out_l[..n].iter_mut().chain(out_r[..n].iter_mut()) {
-            *v = compress(*v, e);
+        let bins = left_out
+            .len()
+            .min(right_out.len())
+            .min(SAMPLES / block)
+            .min(left.len() / block)
+            .min(right.len() / block);
+        let mut bp = PairState::<9>::default();
+        let mut gt = GammatoneState::default();
+        let mut lp = PairState::<3>::default();
+        let scratch = &mut self.scratch;
+        scratch.resize(2 * block, 0.0);
+        for b in 0..bins {
+            let span = b * block..(b + 1) * block;
+            let (gl, gr) = scratch.split_at_mut(block);
+            for ((x_l, x_r), (o_l, o_r)) in left[span.clone()]
+                .iter()
+                .zip(&right[span.clone()])
+                .zip(gl.iter_mut().zip(gr.iter_mut()))
+            {
+                [*o_l, *o_r] = BANDPASS4_20_80K.step_pair(&mut bp, [*x_l, *x_r]);
+            }
+            for (i, (o_l, o_r)) in span.zip(gl.iter_mut().zip(gr.iter_mut())) {
+                [*o_l, *o_r] = self.gammatone.step_pair(&mut gt, [*o_l, *o_r], i);
+            }
+            self.compressor.apply(scratch);
+            let (gl, gr) = scratch.split_at(block);
+            let (mut sum_l, mut sum_r) = (0.0, 0.0);
+            for (g_l, g_r) in gl.iter().zip(gr) {
+                let e = LOWPASS2_1K.step_pair(&mut lp, [*g_l, *g_r]);
+                sum_l += e[0];
+                sum_r += e[1];
+            }
+            left_out[b] = sum_l / block as f64;
+            right_out[b] = sum_r / block as f64;
         }
-        LOWPASS2_1K.filter_pair(&mut out_l[..n], &mut out_r[..n]);
-        block_means(&out_l[..n], block, &mut left_out[..bins]);
-        block_means(&out_r[..n], block, &mut right_out[..bins]);
     }
 
     /// Raw block means of one recording over all 56 bins (for inspection tools).
@@ -113,22 +140,6 @@ impl Cochlea {
 impl Default for Cochlea {
     fn default() -> Self {
         Self::new(CochleaConfig::default())
-    }
-}
-
-/// Half-wave rectification, then x^e.
-#[inline]
-fn compress(x: f64, exponent: f64) -> f64 {
-    if x > 0.0 {
-        x.powf(exponent)
-    } else {
-        0.0
-    }
-}
-
-fn block_means(signal: &[f64], block: usize, out: &mut [f64]) {
-    for (o, chunk) in out.iter_mut().zip(signal.chunks_exact(block)) {
-        *o = chunk.iter().sum::<f64>() / block as f64;
     }
 }
 

@@ -16,7 +16,9 @@ use crate::task::{TargetKind, TaskSpec};
 use crate::waveform::BinauralWaveform;
 use brooks::pose::wrap_signed;
 use brooks::spec::StartSpec;
-use brooks::{Body, BodyModel, EnvError, EnvInfo, Environment, Event, GroundTruth, MotorCommand, Pose, Rng, SeedTree, Transition};
+use brooks::{
+    Body, BodyModel, EnvError, EnvInfo, Environment, Event, GroundTruth, MotorCommand, Pose, Rng, SeedTree, Transition,
+};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 use std::sync::Arc;
@@ -108,7 +110,11 @@ impl EchoVr {
             TargetKind::Food => EchoClass::Pole,
             TargetKind::Trap => EchoClass::Plant,
         };
-        objects.push(Object { x_m: 0.0, y_m: 0.0, class: target_class });
+        objects.push(Object {
+            x_m: 0.0,
+            y_m: 0.0,
+            class: target_class,
+        });
         Self {
             arena: spec.arena,
             task: spec.task.clone(),
@@ -123,7 +129,10 @@ impl EchoVr {
             steps_since_capture: 0,
             observation: BinauralWaveform::zeros(),
             reference: BinauralWaveform::zeros(),
-            streams: Streams { echo: SeedTree::new(0).rng(), food: SeedTree::new(0).rng() },
+            streams: Streams {
+                echo: SeedTree::new(0).rng(),
+                food: SeedTree::new(0).rng(),
+            },
             state: State::Fresh,
         }
     }
@@ -146,7 +155,10 @@ impl EchoVr {
     }
 
     fn place_target(&mut self) {
-        let (x, y) = self.task.placement.position(self.arena, self.level, &mut self.streams.food);
+        let (x, y) = self
+            .task
+            .placement
+            .position(self.arena, self.level, &mut self.streams.food);
         let i = self.target_index();
         self.objects[i].x_m = x;
         self.objects[i].y_m = y;
@@ -155,7 +167,12 @@ impl EchoVr {
     /// Distance and azimuth (+ left, degrees) of the target from the current pose.
     fn target_view(&self) -> (f64, f64, f64, f64) {
         let t = self.objects[self.target_index()];
-        (t.x_m, t.y_m, self.pose.distance_to(t.x_m, t.y_m), wrap_signed(self.pose.relative_bearing(t.x_m, t.y_m)).to_degrees())
+        (
+            t.x_m,
+            t.y_m,
+            self.pose.distance_to(t.x_m, t.y_m),
+            wrap_signed(self.pose.relative_bearing(t.x_m, t.y_m)).to_degrees(),
+        )
     }
 
     fn info(&self, event: Event, contact_azimuth_deg: Option<f64>) -> EchoInfo {
@@ -200,15 +217,22 @@ impl Environment for EchoVr {
         let tree = SeedTree::new(seed);
         self.pose = self.start.sample(&mut tree.child("start").rng());
         self.body.reset(&mut tree.child("body").rng());
-        self.streams = Streams { echo: tree.child("echo").rng(), food: tree.child("food").rng() };
+        self.streams = Streams {
+            echo: tree.child("echo").rng(),
+            food: tree.child("food").rng(),
+        };
         self.level = 0;
         self.steps_since_capture = 0;
         self.place_target();
-        self.synth.artificial_background(&mut tree.child("background").rng(), &mut self.reference).map_err(world_error)?;
+        self.synth
+            .artificial_background(&mut tree.child("background").rng(), &mut self.reference)
+            .map_err(world_error)?;
         if self.task.zero_first_observation {
             self.observation.clear();
         } else {
-            self.synth.synthesize(&self.pose, &self.objects, &mut self.streams.echo, &mut self.observation).map_err(world_error)?;
+            self.synth
+                .synthesize(&self.pose, &self.objects, &mut self.streams.echo, &mut self.observation)
+                .map_err(world_error)?;
         }
         self.state = State::Running;
         let info = self.info(Event::Nothing, None);
@@ -229,7 +253,8 @@ impl Environment for EchoVr {
         self.steps_since_capture += 1;
         // 3. Contact with the single nearest object.
         let target = self.target_index();
-        let (mut event, mut reward, mut terminated, mut captured, mut contact) = (Event::Nothing, 0.0, false, false, None);
+        let (mut event, mut reward, mut terminated, mut captured, mut contact) =
+            (Event::Nothing, 0.0, false, false, None);
         if let Some((i, d)) = self.nearest().filter(|(i, d)| *d < self.radius(self.objects[*i].class)) {
             if i == target && self.task.target == TargetKind::Food {
                 let az = self.target_view().3;
@@ -251,7 +276,9 @@ impl Environment for EchoVr {
             }
         }
         // 4. The echo at the new pose, with the food where it was.
-        self.synth.synthesize(&self.pose, &self.objects, &mut self.streams.echo, &mut self.observation).map_err(world_error)?;
+        self.synth
+            .synthesize(&self.pose, &self.objects, &mut self.streams.echo, &mut self.observation)
+            .map_err(world_error)?;
         let mut info = self.info(event.clone(), contact);
         // 5. Capture bookkeeping.
         if captured {
@@ -267,7 +294,9 @@ impl Environment for EchoVr {
                 terminated = true;
             } else if let Some(b) = self.boundaries.iter().find(|b| b.crossed(&self.pose)) {
                 terminated = true;
-                info.event = Event::Boundary { name: Cow::Owned(b.name.clone()) };
+                info.event = Event::Boundary {
+                    name: Cow::Owned(b.name.clone()),
+                };
             } else if self.steps_since_capture > self.task.time_limit_steps {
                 truncated = true;
                 info.event = Event::TimeLimit;
@@ -277,7 +306,13 @@ impl Environment for EchoVr {
             self.state = State::Over;
         }
         info.steps_since_capture = self.steps_since_capture;
-        Ok(Transition { observation: &self.observation, reward, terminated, truncated, info })
+        Ok(Transition {
+            observation: &self.observation,
+            reward,
+            terminated,
+            truncated,
+            info,
+        })
     }
 
     fn observation(&self) -> &BinauralWaveform {

@@ -41,7 +41,14 @@ impl Boundary {
     }
 
     fn conditions(&self) -> [Option<f64>; 6] {
-        [self.x_above_m, self.x_below_m, self.y_above_m, self.y_below_m, self.polar_above_deg, self.polar_below_deg]
+        [
+            self.x_above_m,
+            self.x_below_m,
+            self.y_above_m,
+            self.y_below_m,
+            self.polar_above_deg,
+            self.polar_below_deg,
+        ]
     }
 }
 
@@ -84,16 +91,22 @@ impl Validate for ExperimentSpec {
             v.nested("labels", |v| self.protocol.labels.validate(v));
             for (i, b) in self.protocol.boundaries.iter().enumerate() {
                 let conditions = b.conditions();
-                v.require(&format!("boundaries[{i}]"), conditions.iter().any(Option::is_some), || {
-                    "needs at least one condition (x_above_m, y_below_m, polar_above_deg, …)".into()
-                });
-                v.require(&format!("boundaries[{i}]"), conditions.iter().flatten().all(|c| c.is_finite()), || {
-                    "conditions must be finite".into()
-                });
+                v.require(
+                    &format!("boundaries[{i}]"),
+                    conditions.iter().any(Option::is_some),
+                    || "needs at least one condition (x_above_m, y_below_m, polar_above_deg, …)".into(),
+                );
+                v.require(
+                    &format!("boundaries[{i}]"),
+                    conditions.iter().flatten().all(|c| c.is_finite()),
+                    || "conditions must be finite".into(),
+                );
             }
-            v.require("labels.trap", self.protocol.labels.trap == (self.task.target == crate::task::TargetKind::Trap), || {
-                "must be true exactly when task.target is \"trap\"".into()
-            });
+            v.require(
+                "labels.trap",
+                self.protocol.labels.trap == (self.task.target == crate::task::TargetKind::Trap),
+                || "must be true exactly when task.target is \"trap\"".into(),
+            );
         });
         v.nested("synthesis", |v| {
             let s = &self.synthesis;
@@ -103,7 +116,9 @@ impl Validate for ExperimentSpec {
             v.require("samples", (1..=crate::waveform::SAMPLES).contains(&s.samples), || {
                 format!("must be in 1..={}", crate::waveform::SAMPLES)
             });
-            v.require("emission_samples", s.emission_samples <= s.samples, || "must not exceed samples".into());
+            v.require("emission_samples", s.emission_samples <= s.samples, || {
+                "must not exceed samples".into()
+            });
             v.non_negative("noise_sd", s.noise_sd);
             v.within("noise_mean", s.noise_mean, -1e3, 1e3);
         });

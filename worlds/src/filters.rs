@@ -62,30 +62,77 @@ impl<const M: usize> Iir<M> {
         for v in x.iter_mut() {
             let input = *v;
             let y = self.b[0].mul_add(input, z[0]);
+            // Only the last operation of each state update waits for y, so the loop-carried
+            // chain is two FMAs per sample.
             for i in 0..M - 1 {
-                z[i] = self.b[i + 1].mul_add(input, (-self.a[i + 1]).mul_add(y, z[i + 1]));
+                z[i] = (-self.a[i + 1]).mul_add(y, self.b[i + 1].mul_add(input, z[i + 1]));
             }
             *v = y;
         }
     }
 
     /// Filter two signals of equal length in place, in lock-step (both ears at once: the two
-    /// independent recurrences share one SIMD register).
+    /// independent recurrences share one SIMD register). Always inlined, so that the zero taps
+    /// of a const filter are dropped at compile time.
+    #[inline(always)]
     pub fn filter_pair(&self, left: &mut [f64], right: &mut [f64]) {
-        let mut z = [[0.0f64; 2]; M];
+        let mut state = PairState::<M>::default();
         for (l, r) in left.iter_mut().zip(right.iter_mut()) {
-            let input = [*l, *r];
-            let mut y = [0.0; 2];
-            for lane in 0..2 {
-                y[lane] = self.b[0].mul_add(input[lane], z[0][lane]);
-            }
-            for i in 0..M - 1 {
-                for lane in 0..2 {
-                    z[i][lane] = self.b[i + 1].mul_add(input[lane], (-self.a[i + 1]).mul_add(y[lane], z[i + 1][lane]));
+            [*l, *r] = self.step_pair(&mut state, [*l, *r]);
+        }
+    }
+
+    /// One sample of both ears, in direct form I with the feedback summed so that only the
+    /// a1·y[n−1] term waits for the previous output: the loop-carried chain is one FMA per
+    /// sample, and every other product overlaps with it. Same transfer function as
+    /// [`Iir::filter`] (scipy's DF2T); the outputs agree to rounding (tested).
+    #[inline(always)]
+    pub fn step_pair(&self, state: &mut PairState<M>, input: [f64; 2]) -> [f64; 2] {
+        let (x, y) = (&mut state.x, &mut state.y);
+        // Shift the histories: x[k] = x[n−k], y[k] = y[n−1−k].
+        for k in (1..M).rev() {
+            x[k] = x[k - 1];
+        }
+        x[0] = input;
+        let mut out = [0.0; 2];
+        for lane in 0..2 {
+            let mut acc = 0.0;
+            for (b, x) in self.b.iter().zip(x.iter()) {
+                // The band-passes' odd taps are zero; for the const filters this test is
+                // resolved at compile time and the product disappears.
+                if *b != 0.0 {
+                    acc = b.mul_add(x[lane], acc);
                 }
             }
-            *l = y[0];
-            *r = y[1];
+            for k in (1..M - 1).rev() {
+                acc = (-self.a[k + 1]).mul_add(y[k][lane], acc);
+            }
+            out[lane] = if M > 1 {
+                (-self.a[1]).mul_add(y[0][lane], acc)
+            } else {
+                acc
+            };
+        }
+        for k in (1..M).rev() {
+            y[k] = y[k - 1];
+        }
+        y[0] = out;
+        out
+    }
+}
+
+/// The state of a filter running on both ears: the last M inputs and outputs.
+#[derive(Clone, Copy, Debug)]
+pub struct PairState<const M: usize> {
+    x: [[f64; 2]; M],
+    y: [[f64; 2]; M],
+}
+
+impl<const M: usize> Default for PairState<M> {
+    fn default() -> Self {
+        Self {
+            x: [[0.0; 2]; M],
+            y: [[0.0; 2]; M],
         }
     }
 }
@@ -113,7 +160,8 @@ mod tests {
         BANDPASS4_20_80K.filter(&mut b1);
         let (mut a2, mut b2) = (a, b);
         BANDPASS4_20_80K.filter_pair(&mut a2, &mut b2);
-        assert_eq!(a1, a2);
-        assert_eq!(b1, b2);
+        // Direct form I (pairs) and scipy's transposed direct form II agree to rounding.
+        let close = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(p, q)| (p - q).abs() <= 1e-12 * (1.0 + q.abs()));
+        assert!(close(&a1, &a2) && close(&b1, &b2));
     }
 }

@@ -62,31 +62,44 @@ impl Gammatone {
             .min(out_left.len())
             .min(out_right.len())
             .min(self.phasor.len());
-        let r = self.r;
-        let (r2, r3) = (r * r, r * r * r);
-        // Lanes: [left re, left im, right re, right im].
-        let mut s = [[0.0f64; 4]; 4]; // one-pole section states
-        let mut d = [[0.0f64; 4]; 3]; // numerator delay line: v[n−1], v[n−2], v[n−3]
+        let mut state = GammatoneState::default();
         for i in 0..n {
-            let (c, sn) = self.phasor[i];
-            let u = [left[i] * c, -left[i] * sn, right[i] * c, -right[i] * sn];
-            let mut v = u;
-            for stage in s.iter_mut() {
-                for lane in 0..4 {
-                    stage[lane] = r.mul_add(stage[lane], v[lane]);
-                    v[lane] = stage[lane];
-                }
-            }
-            // w[n] = r·v[n−1] + 4r²·v[n−2] + r³·v[n−3]
-            let mut w = [0.0; 4];
-            for lane in 0..4 {
-                w[lane] = r.mul_add(d[0][lane], (4.0 * r2).mul_add(d[1][lane], r3 * d[2][lane]));
-                d[2][lane] = d[1][lane];
-                d[1][lane] = d[0][lane];
-                d[0][lane] = v[lane];
-            }
-            out_left[i] = self.k * (w[0] * c - w[1] * sn);
-            out_right[i] = self.k * (w[2] * c - w[3] * sn);
+            [out_left[i], out_right[i]] = self.step_pair(&mut state, [left[i], right[i]], i);
         }
     }
+
+    /// Sample `n` of both ears (`n` < the `samples` given at construction).
+    #[inline(always)]
+    pub fn step_pair(&self, state: &mut GammatoneState, input: [f64; 2], n: usize) -> [f64; 2] {
+        let (c, sn) = self.phasor.get(n).copied().unwrap_or((1.0, 0.0));
+        let r = self.r;
+        let (r4, r3) = (4.0 * r * r, r * r * r);
+        // Lanes: [left re, left im, right re, right im]; u = e^{−iθn}·x.
+        let mut v = [input[0] * c, -input[0] * sn, input[1] * c, -input[1] * sn];
+        for stage in state.poles.iter_mut() {
+            for lane in 0..4 {
+                stage[lane] = r.mul_add(stage[lane], v[lane]);
+                v[lane] = stage[lane];
+            }
+        }
+        // w[n] = r·v[n−1] + 4r²·v[n−2] + r³·v[n−3]
+        let d = &mut state.delay;
+        let mut w = [0.0; 4];
+        for lane in 0..4 {
+            w[lane] = r.mul_add(d[0][lane], r4.mul_add(d[1][lane], r3 * d[2][lane]));
+            d[2][lane] = d[1][lane];
+            d[1][lane] = d[0][lane];
+            d[0][lane] = v[lane];
+        }
+        [self.k * (w[0] * c - w[1] * sn), self.k * (w[2] * c - w[3] * sn)]
+    }
+}
+
+/// The running state of a [`Gammatone`] on both ears.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct GammatoneState {
+    /// Four one-pole sections, lanes [left re, left im, right re, right im].
+    poles: [[f64; 4]; 4],
+    /// The numerator's delay line: v[n−1], v[n−2], v[n−3].
+    delay: [[f64; 4]; 3],
 }

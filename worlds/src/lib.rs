@@ -15,11 +15,13 @@
 pub mod arena;
 pub mod battery;
 pub mod cochlea;
+pub mod compress;
 pub mod echo_bank;
 pub mod echo_vr;
 pub mod experiment;
 pub mod filters;
 pub mod gammatone;
+pub mod noise;
 pub mod npy;
 pub mod outcome;
 pub mod synthesis;

@@ -28,8 +28,14 @@ pub enum Label {
 }
 
 impl Label {
-    pub const ALL: [Label; 6] =
-        [Label::Success, Label::Miss, Label::Bail, Label::WrongWay, Label::CollisionAccidental, Label::CollisionIntentional];
+    pub const ALL: [Label; 6] = [
+        Label::Success,
+        Label::Miss,
+        Label::Bail,
+        Label::WrongWay,
+        Label::CollisionAccidental,
+        Label::CollisionIntentional,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -95,7 +101,12 @@ impl LabelRules {
         relaxed_distance_m: 0.4,
         relaxed_cone_deg: 45.0,
     };
-    pub const TRAP: Self = Self { trap: true, bail_distance_m: 1.5, bail_cone_deg: 30.0, ..Self::MAZE };
+    pub const TRAP: Self = Self {
+        trap: true,
+        bail_distance_m: 1.5,
+        bail_cone_deg: 30.0,
+        ..Self::MAZE
+    };
 }
 
 impl Validate for LabelRules {
@@ -128,7 +139,9 @@ pub fn is_success(rules: &LabelRules, ending: Ending) -> bool {
 
 /// Bail: the target was ever near and ahead, strictly within the thresholds.
 pub fn is_bail(rules: &LabelRules, track: &[TrackSample]) -> bool {
-    track.iter().any(|s| s.target_distance_m < rules.bail_distance_m && s.target_azimuth_deg.abs() < rules.bail_cone_deg)
+    track
+        .iter()
+        .any(|s| s.target_distance_m < rules.bail_distance_m && s.target_azimuth_deg.abs() < rules.bail_cone_deg)
 }
 
 /// Miss or wrong-way, by the last recorded y.
@@ -150,7 +163,9 @@ pub fn collision_kind(rules: &LabelRules, track: &[TrackSample]) -> Label {
 /// The relaxed-success condition on the track.
 pub fn is_relaxed_success(rules: &LabelRules, track: &[TrackSample]) -> bool {
     !rules.trap
-        && track.iter().any(|s| s.target_distance_m < rules.relaxed_distance_m && s.target_azimuth_deg.abs() < rules.relaxed_cone_deg)
+        && track.iter().any(|s| {
+            s.target_distance_m < rules.relaxed_distance_m && s.target_azimuth_deg.abs() < rules.relaxed_cone_deg
+        })
 }
 
 /// The label of an episode: success; else a collision (accidental or intentional); else
@@ -166,7 +181,13 @@ pub fn label(rules: &LabelRules, track: &[TrackSample], ending: Ending) -> Outco
     } else {
         side(track)
     };
-    Outcome { label, relaxed_success: success || (label != Label::CollisionIntentional && label != Label::CollisionAccidental && is_relaxed_success(rules, track)) }
+    Outcome {
+        label,
+        relaxed_success: success
+            || (label != Label::CollisionIntentional
+                && label != Label::CollisionAccidental
+                && is_relaxed_success(rules, track)),
+    }
 }
 
 /// Rates of a battery, keyed as the CLI's `--json` line: every label, `collision` (both
@@ -191,12 +212,21 @@ mod tests {
     use super::*;
 
     fn at(x: f64, y: f64, d: f64, az: f64) -> TrackSample {
-        TrackSample { pose: Pose::new(x, y, 0.0), target_distance_m: d, target_azimuth_deg: az }
+        TrackSample {
+            pose: Pose::new(x, y, 0.0),
+            target_distance_m: d,
+            target_azimuth_deg: az,
+        }
     }
 
     /// A track down the south tunnel and up the east one, ending at (5.5, y_end).
     fn track(y_end: f64, nearest: (f64, f64)) -> Vec<TrackSample> {
-        vec![at(0.0, -5.5, 6.0, 40.0), at(5.5, -3.0, 3.0, 5.0), at(5.5, 0.5, nearest.0, nearest.1), at(5.5, y_end, 2.0, 120.0)]
+        vec![
+            at(0.0, -5.5, 6.0, 40.0),
+            at(5.5, -3.0, 3.0, 5.0),
+            at(5.5, 0.5, nearest.0, nearest.1),
+            at(5.5, y_end, 2.0, 120.0),
+        ]
     }
 
     #[test]
@@ -206,19 +236,35 @@ mod tests {
         assert!(!is_success(&r, Ending::FoodContact { azimuth_deg: 46.0 }));
         assert!(!is_success(&LabelRules::TRAP, Ending::FoodContact { azimuth_deg: 0.0 }));
         let o = label(&r, &track(1.0, (1.0, 3.0)), Ending::FoodContact { azimuth_deg: 12.0 });
-        assert_eq!(o, Outcome { label: Label::Success, relaxed_success: true });
+        assert_eq!(
+            o,
+            Outcome {
+                label: Label::Success,
+                relaxed_success: true
+            }
+        );
     }
 
     #[test]
     fn a_wide_contact_is_labelled_by_its_side() {
-        let o = label(&LabelRules::MAZE, &track(1.0, (1.0, 3.0)), Ending::FoodContact { azimuth_deg: 60.0 });
+        let o = label(
+            &LabelRules::MAZE,
+            &track(1.0, (1.0, 3.0)),
+            Ending::FoodContact { azimuth_deg: 60.0 },
+        );
         assert_eq!(o.label, Label::Miss);
     }
 
     #[test]
     fn miss_and_wrong_way_follow_the_last_recorded_y() {
-        assert_eq!(label(&LabelRules::MAZE, &track(4.5, (1.0, 3.0)), Ending::Other).label, Label::Miss);
-        assert_eq!(label(&LabelRules::MAZE, &track(-0.2, (1.0, 3.0)), Ending::Other).label, Label::WrongWay);
+        assert_eq!(
+            label(&LabelRules::MAZE, &track(4.5, (1.0, 3.0)), Ending::Other).label,
+            Label::Miss
+        );
+        assert_eq!(
+            label(&LabelRules::MAZE, &track(-0.2, (1.0, 3.0)), Ending::Other).label,
+            Label::WrongWay
+        );
         assert_eq!(side(&[]), Label::WrongWay);
     }
 
@@ -226,30 +272,62 @@ mod tests {
     fn bail_overrides_the_side_with_strict_thresholds() {
         let r = LabelRules::MAZE;
         assert_eq!(label(&r, &track(4.5, (0.45, 8.0)), Ending::Other).label, Label::Bail);
-        assert_eq!(label(&r, &track(4.5, (0.5, 8.0)), Ending::Other).label, Label::Miss, "0.5 m is not < 0.5 m");
-        assert_eq!(label(&r, &track(4.5, (0.3, 10.0)), Ending::Other).label, Label::Miss, "10° is not < 10°");
+        assert_eq!(
+            label(&r, &track(4.5, (0.5, 8.0)), Ending::Other).label,
+            Label::Miss,
+            "0.5 m is not < 0.5 m"
+        );
+        assert_eq!(
+            label(&r, &track(4.5, (0.3, 10.0)), Ending::Other).label,
+            Label::Miss,
+            "10° is not < 10°"
+        );
         // The trap protocol's looser thresholds.
-        assert_eq!(label(&LabelRules::TRAP, &track(4.5, (1.4, 25.0)), Ending::Other).label, Label::Bail);
-        assert_eq!(label(&LabelRules::MAZE, &track(4.5, (1.4, 25.0)), Ending::Other).label, Label::Miss);
+        assert_eq!(
+            label(&LabelRules::TRAP, &track(4.5, (1.4, 25.0)), Ending::Other).label,
+            Label::Bail
+        );
+        assert_eq!(
+            label(&LabelRules::MAZE, &track(4.5, (1.4, 25.0)), Ending::Other).label,
+            Label::Miss
+        );
     }
 
     #[test]
     fn collisions_are_intentional_when_the_target_was_ahead() {
         let mut t = track(1.0, (1.0, 3.0));
         t.last_mut().unwrap().target_azimuth_deg = 20.0;
-        assert_eq!(label(&LabelRules::TRAP, &t, Ending::Collision).label, Label::CollisionIntentional);
+        assert_eq!(
+            label(&LabelRules::TRAP, &t, Ending::Collision).label,
+            Label::CollisionIntentional
+        );
         t.last_mut().unwrap().target_azimuth_deg = -50.0;
         let o = label(&LabelRules::TRAP, &t, Ending::Collision);
-        assert_eq!(o, Outcome { label: Label::CollisionAccidental, relaxed_success: false });
+        assert_eq!(
+            o,
+            Outcome {
+                label: Label::CollisionAccidental,
+                relaxed_success: false
+            }
+        );
         // A collision is never relabelled bail, whatever came before.
         let t = track(1.0, (0.2, 1.0));
-        assert!(matches!(label(&LabelRules::MAZE, &t, Ending::Collision).label, Label::CollisionAccidental));
+        assert!(matches!(
+            label(&LabelRules::MAZE, &t, Ending::Collision).label,
+            Label::CollisionAccidental
+        ));
     }
 
     #[test]
     fn relaxed_success_counts_a_close_frontal_pass() {
         let o = label(&LabelRules::MAZE, &track(4.5, (0.35, 30.0)), Ending::Other);
-        assert_eq!(o, Outcome { label: Label::Miss, relaxed_success: true });
+        assert_eq!(
+            o,
+            Outcome {
+                label: Label::Miss,
+                relaxed_success: true
+            }
+        );
         let o = label(&LabelRules::MAZE, &track(4.5, (0.35, 50.0)), Ending::Other);
         assert!(!o.relaxed_success);
         assert!(!label(&LabelRules::TRAP, &track(4.5, (0.35, 5.0)), Ending::Other).relaxed_success);
@@ -258,10 +336,22 @@ mod tests {
     #[test]
     fn rates_sum_to_one_over_the_labels() {
         let outcomes = [
-            Outcome { label: Label::Success, relaxed_success: true },
-            Outcome { label: Label::Miss, relaxed_success: true },
-            Outcome { label: Label::CollisionIntentional, relaxed_success: false },
-            Outcome { label: Label::WrongWay, relaxed_success: false },
+            Outcome {
+                label: Label::Success,
+                relaxed_success: true,
+            },
+            Outcome {
+                label: Label::Miss,
+                relaxed_success: true,
+            },
+            Outcome {
+                label: Label::CollisionIntentional,
+                relaxed_success: false,
+            },
+            Outcome {
+                label: Label::WrongWay,
+                relaxed_success: false,
+            },
         ];
         let r = rates(&outcomes);
         let total: f64 = Label::ALL.iter().map(|l| r[l.name()]).sum();

@@ -84,12 +84,18 @@ fn yes() -> bool {
 impl Validate for TaskSpec {
     fn validate(&self, v: &mut Validator) {
         if let Placement::Areas(areas) = &self.placement {
-            v.require("placement.areas", !areas.is_empty(), || "needs at least one area".into());
+            v.require("placement.areas", !areas.is_empty(), || {
+                "needs at least one area".into()
+            });
         }
         if let Placement::Fixed([x, y]) = &self.placement {
-            v.require("placement.fixed", x.is_finite() && y.is_finite(), || "must be finite".into());
+            v.require("placement.fixed", x.is_finite() && y.is_finite(), || {
+                "must be finite".into()
+            });
         }
-        v.require("time_limit_steps", self.time_limit_steps > 0, || "must be at least 1".into());
+        v.require("time_limit_steps", self.time_limit_steps > 0, || {
+            "must be at least 1".into()
+        });
         v.within("capture_radius_m", self.capture_radius_m, 1e-3, 10.0);
         v.within("collision_radius_m", self.collision_radius_m, 1e-3, 10.0);
         v.within("capture_cone_deg", self.capture_cone_deg, 0.0, 180.0);
@@ -131,7 +137,9 @@ impl Placement {
         match self {
             Placement::Fixed([x, y]) => (*x, *y),
             Placement::Areas(areas) => {
-                let Some(area) = areas.get(level as usize % areas.len().max(1)) else { return (0.0, 0.0) };
+                let Some(area) = areas.get(level as usize % areas.len().max(1)) else {
+                    return (0.0, 0.0);
+                };
                 let (lo, hi) = area.window_deg();
                 // Rejection from the strips; every window meets a strip, and the loop is
                 // bounded so that an impossible window cannot hang a run.

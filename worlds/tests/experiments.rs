@@ -14,12 +14,17 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 fn spec(name: &str) -> ExperimentSpec {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments").join(format!("{name}.toml"));
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../specs/experiments")
+        .join(format!("{name}.toml"));
     ExperimentSpec::load(&path).unwrap_or_else(|e| panic!("{e}"))
 }
 
 fn bank() -> Arc<EchoBank> {
-    Arc::new(EchoBank::new(Box::new(ProceduralSource::new(ProceduralConfig::default())), span_of))
+    Arc::new(EchoBank::new(
+        Box::new(ProceduralSource::new(ProceduralConfig::default())),
+        span_of,
+    ))
 }
 
 type Arb = Box<dyn brooks::Arbiter<BinauralEnvelope, EchoCues> + Send>;
@@ -35,7 +40,9 @@ fn every_experiment_spec_loads() {
     let mut n = 0;
     for entry in std::fs::read_dir(dir).unwrap() {
         let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "toml") && !path.file_name().unwrap().to_string_lossy().contains("train") {
+        if path.extension().is_some_and(|e| e == "toml")
+            && !path.file_name().unwrap().to_string_lossy().contains("train")
+        {
             ExperimentSpec::load(&path).unwrap_or_else(|e| panic!("{e}"));
             n += 1;
         }
@@ -46,9 +53,14 @@ fn every_experiment_spec_loads() {
 #[test]
 fn a_bad_spec_names_the_file_key_and_reason() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/box-maze.toml");
-    let text = std::fs::read_to_string(path).unwrap().replace("time_limit_steps = 600", "time_limit_steps = 0");
+    let text = std::fs::read_to_string(path)
+        .unwrap()
+        .replace("time_limit_steps = 600", "time_limit_steps = 0");
     let err = ExperimentSpec::parse(&text, "box-maze.toml").unwrap_err().to_string();
-    assert!(err.contains("box-maze.toml") && err.contains("task.time_limit_steps") && err.contains("at least 1"), "{err}");
+    assert!(
+        err.contains("box-maze.toml") && err.contains("task.time_limit_steps") && err.contains("at least 1"),
+        "{err}"
+    );
     let text = text.replace("time_limit_steps = 0", "time_limit_steps = 600\ntime_limit_s = 12");
     let err = ExperimentSpec::parse(&text, "box-maze.toml").unwrap_err().to_string();
     assert!(err.contains("time_limit_s"), "{err}");
@@ -73,6 +85,12 @@ fn a_box_maze_battery_runs_and_does_not_depend_on_the_thread_count() {
         assert!(e.steps > 10, "an episode of {} steps", e.steps);
     }
     // The echo-only rule runs too.
-    let rule = run_battery(&spec, bank, || agent(Box::new(EchoRule::new::<EchoCues>(EchoRuleConfig::default()).unwrap())), &config).unwrap();
+    let rule = run_battery(
+        &spec,
+        bank,
+        || agent(Box::new(EchoRule::new::<EchoCues>(EchoRuleConfig::default()).unwrap())),
+        &config,
+    )
+    .unwrap();
     println!("rule, 6 episodes: {:?}", rule.rates());
 }

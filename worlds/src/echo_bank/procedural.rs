@@ -298,14 +298,16 @@ impl EnvelopeTable {
 
     fn new(shape: &PulseShape) -> Self {
         let n = (shape.length() as f64 * Self::PER_SAMPLE) as usize + 2;
-        Self { values: (0..n).map(|i| shape.envelope(i as f64 / Self::PER_SAMPLE)).collect() }
+        Self {
+            values: (0..n).map(|i| shape.envelope(i as f64 / Self::PER_SAMPLE)).collect(),
+        }
     }
 
     /// The envelope `t` samples after the onset (0 outside the pulse).
     #[inline]
     fn at(&self, t: f64) -> f64 {
         let x = t * Self::PER_SAMPLE;
-        if !(x >= 0.0) {
+        if x.is_nan() || x < 0.0 {
             return 0.0;
         }
         let i = x as usize;
@@ -342,7 +344,14 @@ impl ProceduralSource {
         let tree = SeedTree::new(config.seed).child("procedural-bank");
         let emission_table = EnvelopeTable::new(&config.emission_pulse);
         let echo_table = EnvelopeTable::new(&config.echo_pulse);
-        Self { config, grid, tree, step: (w.cos(), w.sin()), emission_table, echo_table }
+        Self {
+            config,
+            grid,
+            tree,
+            step: (w.cos(), w.sin()),
+            emission_table,
+            echo_table,
+        }
     }
 
     pub fn config(&self) -> &ProceduralConfig {
@@ -355,7 +364,9 @@ impl ProceduralSource {
             return;
         }
         let first = arrival.onset_sample.ceil().max(0.0) as usize;
-        let last = (arrival.onset_sample + table.len() as f64).min(out.len() as f64).max(0.0) as usize;
+        let last = (arrival.onset_sample + table.len() as f64)
+            .min(out.len() as f64)
+            .max(0.0) as usize;
         if first >= last {
             return;
         }

@@ -13,14 +13,14 @@ pub mod shift;
 pub mod view;
 pub mod windows;
 
-use crate::echo_bank::{BankError, CellId, Ear, EchoBank, EchoClass};
+use crate::echo_bank::{BankError, CachedCell, CellId, Ear, EchoBank, EchoClass};
 use crate::filters::BANDPASS2_20_80K;
+use crate::noise::GaussianNoise;
 use crate::waveform::{sample_at_range, BinauralWaveform, SAMPLES};
 use brooks::{Pose, Rng};
-use rand::Rng as _;
-use rand_distr::{Distribution, StandardNormal};
+use rand::{Rng as _, RngCore as _};
 use serde::{Deserialize, Serialize};
-use shift::{paste_difference, Placement};
+use shift::Placement;
 use std::sync::Arc;
 pub use view::{InView, Object, ViewConfig};
 
@@ -56,6 +56,9 @@ pub struct EchoSynth {
     bank: Arc<EchoBank>,
     config: SynthConfig,
     in_view: Vec<InView>,
+    /// Per-sample gains of the window being pasted (scratch).
+    gains: Vec<f64>,
+    noise: GaussianNoise,
 }
 
 /// A pole's second packet arrives 1.134·e^(−2.532·r) + 0.14 m after the main one (code E).
@@ -69,6 +72,8 @@ impl EchoSynth {
             bank,
             config,
             in_view: Vec::with_capacity(64),
+            gains: Vec::with_capacity(2048),
+            noise: GaussianNoise::default(),
         }
     }
 
@@ -98,10 +103,20 @@ impl EchoSynth {
         if self.in_view.is_empty() {
             return self.measured_background(rng, out);
         }
-        out.clear();
-        for k in 0..self.in_view.len() {
-            let seen = self.in_view[k];
-            self.add_object(seen.class, seen.distance_m, seen.azimuth_deg, rng, out)?;
+        out.left[..n]
+            .iter_mut()
+            .chain(out.right[..n].iter_mut())
+            .for_each(|v| *v = 0.0);
+        for seen in &self.in_view {
+            Self::add_object(
+                &self.bank,
+                &mut self.gains,
+                seen.class,
+                seen.distance_m,
+                seen.azimuth_deg,
+                rng,
+                out,
+            )?;
         }
         self.add_artificial_background(rng, out)?;
         BANDPASS2_20_80K.filter_pair(&mut out.left[..n], &mut out.right[..n]);
@@ -110,7 +125,7 @@ impl EchoSynth {
 
     /// The artificial background alone (no band-pass): what the reference code subtracts in
     /// its cues (REFERENCE_MODEL §3), drawn at each reset.
-    pub fn artificial_background(&self, rng: &mut Rng, out: &mut BinauralWaveform) -> Result<(), BankError> {
+    pub fn artificial_background(&mut self, rng: &mut Rng, out: &mut BinauralWaveform) -> Result<(), BankError> {
         out.clear();
         self.add_artificial_background(rng, out)
     }
@@ -127,7 +142,7 @@ impl EchoSynth {
         Ok(())
     }
 
-    fn add_artificial_background(&self, rng: &mut Rng, out: &mut BinauralWaveform) -> Result<(), BankError> {
+    fn add_artificial_background(&mut self, rng: &mut Rng, out: &mut BinauralWaveform) -> Result<(), BankError> {
         let bg = self.bank.cell(CellId::background(0))?;
         let row = rng.gen_range(0..bg.rows.max(1));
         let n = self.config.samples.min(SAMPLES);
@@ -138,17 +153,19 @@ impl EchoSynth {
             for (d, s) in dst[..e].iter_mut().zip(src) {
                 *d += *s as f64;
             }
-            for d in dst[e..n].iter_mut() {
-                let z: f64 = StandardNormal.sample(rng);
-                *d += mu + sd * z;
-            }
+            // Independent per ear: each ear's block gets its own key from the call's stream.
+            self.noise.add(rng.next_u64(), mu, sd, &mut dst[e..n]);
         }
         Ok(())
     }
 
-    /// One object: the two azimuth neighbours, weighted (§1.4).
+    /// One object: the two azimuth neighbours around it, weighted linearly (§1.4). Both
+    /// neighbours share the reference distance, hence the windows, the moves and the
+    /// per-sample gains, which are computed once and applied to both neighbours and ears in
+    /// one pass.
     fn add_object(
-        &self,
+        bank: &EchoBank,
+        gains: &mut Vec<f64>,
         class: EchoClass,
         r: f64,
         azimuth_deg: f64,
@@ -157,106 +174,136 @@ impl EchoSynth {
     ) -> Result<(), BankError> {
         let sign = if azimuth_deg < 0.0 { -1.0 } else { 1.0 };
         let magnitude = azimuth_deg.abs();
-        let (floor, ceil) = (magnitude.floor(), magnitude.ceil());
-        let frac = magnitude - floor;
-        self.add_reference(class, r, (sign * floor) as i32, 1.0 - frac, rng, out)?;
-        if frac > 0.0 {
-            self.add_reference(class, r, (sign * ceil) as i32, frac, rng, out)?;
-        }
-        Ok(())
-    }
-
-    /// One reference echo (a random repeat, minus a random background) moved to `r`.
-    fn add_reference(
-        &self,
-        class: EchoClass,
-        r: f64,
-        azimuth_deg: i32,
-        weight: f64,
-        rng: &mut Rng,
-        out: &mut BinauralWaveform,
-    ) -> Result<(), BankError> {
+        let frac = magnitude - magnitude.floor();
         let r_ref = windows::reference_distance(class, r);
-        let cell = self.bank.cell(CellId {
-            class,
-            distance_m: r_ref,
-            azimuth_deg,
-        })?;
-        let bg = self.bank.cell(CellId::background(azimuth_deg))?;
-        let row = rng.gen_range(0..cell.rows.max(1));
-        let bg_row = rng.gen_range(0..bg.rows.max(1));
-        // Cut [from, from + len) of both recordings and paste it by `placement`.
-        let mut paste = |from: usize, len: usize, placement: Placement| {
+        let mut refs: [Option<Reference<'_>>; 2] = [None, None];
+        for (slot, (az, weight)) in refs
+            .iter_mut()
+            .zip([(magnitude.floor(), 1.0 - frac), (magnitude.ceil(), frac)])
+        {
+            // An integer azimuth needs only one reference (the other's weight is 0).
+            if weight == 0.0 {
+                continue;
+            }
+            let azimuth = (sign * az) as i32;
+            let cell = bank.cell(CellId {
+                class,
+                distance_m: r_ref,
+                azimuth_deg: azimuth,
+            })?;
+            let background = bank.cell(CellId::background(azimuth))?;
+            let row = rng.gen_range(0..cell.rows.max(1));
+            let bg_row = rng.gen_range(0..background.rows.max(1));
+            *slot = Some(Reference {
+                cell,
+                background,
+                row,
+                bg_row,
+                weight,
+            });
+        }
+        for piece in pieces(class, r_ref, r) {
+            let (from, len, placement) = piece;
+            let n = len.min(out.left.len().saturating_sub(placement.to));
+            gains.clear();
+            gains.extend((0..n).map(|k| {
+                if placement.spreading {
+                    placement.gain * shift::spreading(placement.from, placement.to, k)
+                } else {
+                    placement.gain
+                }
+            }));
             for (ear, dst) in [(Ear::Left, &mut out.left), (Ear::Right, &mut out.right)] {
-                let echo = cell.row(ear, row);
-                let back = bg.row(ear, bg_row);
-                let lo = from.saturating_sub(cell.start);
-                let hi = (lo + len).min(echo.len());
-                if lo >= hi || from + (hi - lo) > back.len() {
-                    continue;
-                }
-                paste_difference(&echo[lo..hi], &back[from..from + (hi - lo)], placement, dst);
-            }
-        };
-        let window_len = |w: windows::Window| {
-            let (s, e) = w.samples();
-            (s, e.saturating_sub(s))
-        };
-        match class {
-            EchoClass::Background => {}
-            EchoClass::Plant => {
-                if let Some(w) = windows::plant(r_ref) {
-                    let (s, len) = window_len(w);
-                    let p = Placement::shift(w.start_m, r_ref, r, weight);
-                    paste(s, len, p);
-                }
-            }
-            EchoClass::Pole => {
-                let Some(main) = windows::pole_main(r_ref) else {
-                    return Ok(());
-                };
-                let (s, len) = window_len(main);
-                let p = Placement::shift(main.start_m, r_ref, r, weight);
-                paste(s, len, p);
-                if r < 2.5 {
-                    if (0.5..1.0).contains(&r) {
-                        // The second packet of the next reference (0.75 or 1 m), cut from this
-                        // recording, with a scalar gain and its own timing.
-                        let r2 = if r < 0.75 { 0.75 } else { 1.0 };
-                        if let (Some(rev), Some(main2)) = (windows::pole_reverb(r2), windows::pole_main(r2)) {
-                            let (s, len) = window_len(rev);
-                            let to = sample_at_range(main2.start_m + (r - r2) + reverb_delay_m(r));
-                            let p = Placement {
-                                from: s,
-                                to,
-                                gain: weight * (1.2 * (r - r2) + 0.7),
-                                spreading: false,
-                            };
-                            paste(s, len, p);
-                        }
-                    } else if let Some(rev) = windows::pole_reverb(r_ref) {
-                        let (s, len) = window_len(rev);
-                        let to = sample_at_range(main.start_m + (r - r_ref) + reverb_delay_m(r));
-                        let p = if r >= 1.0 {
-                            Placement {
-                                from: s,
-                                to,
-                                gain: weight * shift::absorption(r - r_ref),
-                                spreading: true,
-                            }
-                        } else {
-                            Placement {
-                                from: s,
-                                to,
-                                gain: weight,
-                                spreading: false,
-                            }
-                        };
-                        paste(s, len, p);
+                let dst = &mut dst[placement.to..placement.to + n];
+                for reference in refs.iter().flatten() {
+                    let echo = reference.cell.row(ear, reference.row);
+                    let back = reference.background.row(ear, reference.bg_row);
+                    let lo = from.saturating_sub(reference.cell.start);
+                    let m = n
+                        .min(echo.len().saturating_sub(lo))
+                        .min(back.len().saturating_sub(from));
+                    let (echo, back) = (&echo[lo..lo + m], &back[from..from + m]);
+                    let w = reference.weight;
+                    for (((d, g), e), b) in dst.iter_mut().zip(gains.iter()).zip(echo).zip(back) {
+                        *d += w * g * (*e as f64 - *b as f64);
                     }
                 }
             }
         }
         Ok(())
     }
+}
+
+/// One azimuth neighbour of an object: its reference cell, a background cell, the repeats
+/// drawn from them, and its interpolation weight.
+struct Reference<'a> {
+    cell: &'a CachedCell,
+    background: &'a CachedCell,
+    row: usize,
+    bg_row: usize,
+    weight: f64,
+}
+
+/// The windows cut from a recording at `r_ref` for an object at `r`, each with where it
+/// lands (§1.4): the plant's window; the pole's main packet and, below 2.5 m, its second
+/// packet (for 0.5 ≤ r < 1 the next reference's second-packet window, cut from this
+/// recording with a scalar gain 1.2·(r − r2) + 0.7; for r < 0.5 unattenuated; for r ≥ 1 with
+/// the usual absorption and spreading).
+fn pieces(class: EchoClass, r_ref: f64, r: f64) -> impl Iterator<Item = (usize, usize, Placement)> {
+    let window = |w: windows::Window| {
+        let (s, e) = w.samples();
+        (s, e.saturating_sub(s))
+    };
+    let mut out: [Option<(usize, usize, Placement)>; 2] = [None, None];
+    match class {
+        EchoClass::Background => {}
+        EchoClass::Plant => {
+            if let Some(w) = windows::plant(r_ref) {
+                let (s, len) = window(w);
+                out[0] = Some((s, len, Placement::shift(w.start_m, r_ref, r, 1.0)));
+            }
+        }
+        EchoClass::Pole => {
+            if let Some(main) = windows::pole_main(r_ref) {
+                let (s, len) = window(main);
+                out[0] = Some((s, len, Placement::shift(main.start_m, r_ref, r, 1.0)));
+                if r < 2.5 {
+                    if (0.5..1.0).contains(&r) {
+                        let r2 = if r < 0.75 { 0.75 } else { 1.0 };
+                        if let (Some(rev), Some(main2)) = (windows::pole_reverb(r2), windows::pole_main(r2)) {
+                            let (s, len) = window(rev);
+                            let to = sample_at_range(main2.start_m + (r - r2) + reverb_delay_m(r));
+                            let p = Placement {
+                                from: s,
+                                to,
+                                gain: 1.2 * (r - r2) + 0.7,
+                                spreading: false,
+                            };
+                            out[1] = Some((s, len, p));
+                        }
+                    } else if let Some(rev) = windows::pole_reverb(r_ref) {
+                        let (s, len) = window(rev);
+                        let to = sample_at_range(main.start_m + (r - r_ref) + reverb_delay_m(r));
+                        let p = if r >= 1.0 {
+                            Placement {
+                                from: s,
+                                to,
+                                gain: shift::absorption(r - r_ref),
+                                spreading: true,
+                            }
+                        } else {
+                            Placement {
+                                from: s,
+                                to,
+                                gain: 1.0,
+                                spreading: false,
+                            }
+                        };
+                        out[1] = Some((s, len, p));
+                    }
+                }
+            }
+        }
+    }
+    out.into_iter().flatten()
 }

@@ -1,0 +1,8 @@
+//! The `brooks` command, as a library: each module is one subcommand (thin: parse, call the
+//! libraries, print), and [`bat`] assembles the reference bat for all of them.
+
+pub mod bat;
+pub mod bench;
+pub mod demo;
+pub mod echo;
+pub mod run;
