@@ -3,7 +3,8 @@
 //! environment. The one place that sees every crate, so the commands stay thin.
 
 use brooks::{Agent, Arbiter, ArbiterInput, AssemblyError, BinauralEnvelope, BoxedBehavior, SelectionEnv};
-use brooks_arbiters::{EchoRule, EchoRuleConfig, Fixed, Layer, Oracle, Priority, RandomChoice};
+use brooks_arbiters::sen::policy;
+use brooks_arbiters::{EchoRule, EchoRuleConfig, Fixed, Layer, Oracle, Priority, RandomChoice, Sen};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues, CALL_RATE_HZ};
 use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_bank::layout::LayoutSource;
@@ -162,6 +163,41 @@ impl ArbiterSpec {
             Self::Random => Box::new(RandomChoice),
         }
     }
+}
+
+/// An arbiter chosen on the command line: a non-learned one, or the SEN of a policy file.
+#[derive(Clone, Debug)]
+pub enum Choice {
+    Rule(ArbiterSpec),
+    Policy(Sen),
+}
+
+impl Choice {
+    pub fn build(&self) -> BatArbiter {
+        match self {
+            Choice::Rule(spec) => spec.build(),
+            Choice::Policy(sen) => Box::new(sen.clone()),
+        }
+    }
+}
+
+impl fmt::Display for Choice {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Choice::Rule(spec) => spec.fmt(f),
+            Choice::Policy(_) => f.write_str("sen"),
+        }
+    }
+}
+
+/// The SEN of a policy file, checked against the bat's loops.
+pub fn load_sen(path: &Path) -> Result<Sen, String> {
+    let (weights, meta) = policy::load(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let sen = Sen::from_policy(weights, &meta);
+    let names: Vec<std::borrow::Cow<'static, str>> = loops().iter().map(|l| l.name()).collect();
+    <Sen as Arbiter<BinauralEnvelope, EchoCues>>::accepts(&sen, &names)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(sen)
 }
 
 fn echo_rule() -> EchoRule {

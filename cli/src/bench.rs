@@ -20,6 +20,25 @@ pub struct BenchArgs {
 enum BenchCommand {
     /// Time the training environment's step.
     Env(EnvArgs),
+    /// Time the SEN's training loop: whole iterations, gradient steps alone, env steps alone.
+    Train(TrainBenchArgs),
+}
+
+#[derive(clap::Args)]
+struct TrainBenchArgs {
+    /// Batch size of the gradient steps.
+    #[arg(long, default_value_t = 1024)]
+    batch: usize,
+    /// Iterations to time (after the 1000 warm-up steps and as many untimed iterations).
+    #[arg(long, default_value_t = 2000)]
+    iterations: u64,
+    #[arg(long, default_value = "specs/experiments/foraging-train.toml")]
+    spec: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print one JSON object as the last line of stdout.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -45,12 +64,14 @@ struct EnvArgs {
 pub fn run(args: &BenchArgs) -> Result<(), Box<dyn Error>> {
     match &args.what {
         BenchCommand::Env(a) => env(a),
+        BenchCommand::Train(a) => train(a),
     }
 }
 
 fn env(a: &EnvArgs) -> Result<(), Box<dyn Error>> {
     let spec = bat::load_experiment(&a.spec)?;
     let bank = a.bank.open(a.seed)?;
+    bank.warm()?;
     let mut env = bat::training_env(&spec, bank.clone())?;
     let mut rng = SeedTree::new(a.seed).child("bench-actions").rng();
     let mut episode = 0u64;
@@ -86,6 +107,84 @@ fn env(a: &EnvArgs) -> Result<(), Box<dyn Error>> {
         println!(
             "{}",
             json!({ "steps_per_s": 1e6 / us_per_step, "us_per_step": us_per_step })
+        );
+    }
+    Ok(())
+}
+
+fn train(a: &TrainBenchArgs) -> Result<(), Box<dyn Error>> {
+    use brooks_arbiters::sen::native::NativeBackend;
+    use brooks_arbiters::sen::network::{Backend, Net, Weights};
+    use brooks_arbiters::sen::train::Trainer;
+    let mut schedule = crate::train::load_schedule(&a.spec)?;
+    schedule.spec.dqn.batch_size = a.batch;
+    schedule.spec.dqn.replay_capacity = schedule.spec.dqn.replay_capacity.max(a.batch);
+    let spec = schedule.spec.clone();
+    let bank = BankSpec::Procedural.open(a.seed)?;
+    bank.warm()?;
+    let make = || crate::train::CurriculumEnv::new(&schedule.phases, bank.clone());
+    let weights = Weights::initial(&spec.architecture, SeedTree::new(a.seed).child("sen"));
+    let backend = NativeBackend::new(weights.clone(), spec.dqn.adam);
+    let dir = std::env::temp_dir().join(format!("brooks-bench-train-{}", std::process::id()));
+    let mut trainer = Trainer::new(spec.clone(), schedule.text.clone(), a.seed, make()?, make()?, backend);
+    // Warm up (and build the bank's cells), then time whole iterations.
+    trainer.run(a.iterations, &dir, &mut ())?;
+    let started = Instant::now();
+    trainer.run(2 * a.iterations, &dir, &mut ())?;
+    let ms_per_iteration = 1e3 * started.elapsed().as_secs_f64() / a.iterations.max(1) as f64;
+    let _ = std::fs::remove_dir_all(&dir);
+    // Gradient steps alone, on a fixed batch.
+    let mut backend = NativeBackend::new(weights, spec.dqn.adam);
+    let mut rng = SeedTree::new(a.seed).child("bench-batch").rng();
+    let inputs = spec.architecture.inputs;
+    let obs: Vec<f32> = (0..a.batch * inputs)
+        .map(|_| {
+            if rng.gen_bool(0.2) {
+                rng.gen_range(0.13f32..1.5)
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let actions: Vec<u8> = (0..a.batch).map(|_| rng.gen_range(0..2u8)).collect();
+    let targets: Vec<f32> = (0..a.batch).map(|_| rng.gen_range(-2.0f32..2.0)).collect();
+    let mut q = vec![0.0f32; a.batch * spec.architecture.actions];
+    let steps = 200;
+    let started = Instant::now();
+    for _ in 0..steps {
+        backend.q_values(Net::Target, &obs, a.batch, &mut q);
+        backend.train(&obs, &actions, &targets, spec.dqn.loss);
+        backend.update_target(1.0);
+    }
+    let ms_per_gradient_step = 1e3 * started.elapsed().as_secs_f64() / steps as f64;
+    let mut single = [0.0f32; 2];
+    let started = Instant::now();
+    for i in 0..10_000 {
+        backend.q_values(Net::Online, &obs[(i % a.batch) * inputs..], 1, &mut single);
+    }
+    let us_per_forward = 1e6 * started.elapsed().as_secs_f64() / 10_000.0;
+    // Env steps alone.
+    let mut env = make()?;
+    env.reset(0)?;
+    let started = Instant::now();
+    let mut episode = 0;
+    for _ in 0..5000 {
+        let t = env.step(&rng.gen_range(0..2usize))?;
+        if t.terminated || t.truncated {
+            episode += 1;
+            env.reset(episode)?;
+        }
+    }
+    let env_us_per_step = 1e6 * started.elapsed().as_secs_f64() / 5000.0;
+    println!(
+        "batch {}: {ms_per_iteration:.2} ms per iteration, {ms_per_gradient_step:.2} ms per gradient step (with the target forward), {us_per_forward:.1} µs per single forward, {env_us_per_step:.0} µs per env step; {:.0} iterations/s",
+        a.batch,
+        1e3 / ms_per_iteration
+    );
+    if a.json {
+        println!(
+            "{}",
+            json!({ "ms_per_iteration": ms_per_iteration, "ms_per_gradient_step": ms_per_gradient_step, "env_us_per_step": env_us_per_step, "us_per_single_forward": us_per_forward })
         );
     }
     Ok(())

@@ -5,4 +5,6 @@ pub mod bat;
 pub mod bench;
 pub mod demo;
 pub mod echo;
+pub mod policy;
 pub mod run;
+pub mod train;

@@ -3,7 +3,7 @@
 //! Thin by design: each subcommand parses its flags, calls the libraries and prints. Errors
 //! become one line on stderr and exit code 1 (2 for bad usage, from clap).
 
-use brooks_cli::{bench, demo, echo, run};
+use brooks_cli::{bench, demo, echo, policy, run, train};
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -22,6 +22,10 @@ struct Cli {
 enum Command {
     /// Run a battery of an experiment (specs/experiments/*.toml) with a non-learned arbiter.
     Run(run::RunArgs),
+    /// Train the SEN (the DQN strategy-selection network) on the EchoVR training task.
+    Train(train::TrainArgs),
+    /// Check and describe a policy file.
+    Policy(policy::PolicyArgs),
     /// Inspect EchoVR's echoes: synthesise raw recordings, run the cochlea over them, export banks.
     Echo(echo::EchoArgs),
     /// Time the hot paths in this process.
@@ -38,6 +42,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run::run(&args),
+        Command::Train(args) => train::run(&args),
+        Command::Policy(args) => policy::run(&args),
         Command::Echo(args) => echo::run(&args),
         Command::Bench(args) => bench::run(&args),
         Command::Demo(args) => demo::run(&args),

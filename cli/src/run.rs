@@ -14,8 +14,11 @@ pub struct RunArgs {
     /// Experiment spec (e.g. specs/experiments/box-maze.toml).
     spec: PathBuf,
     /// rule, oracle, priority, fixed:avoid, fixed:approach or random.
-    #[arg(long, default_value = "rule")]
+    #[arg(long, default_value = "rule", conflicts_with = "policy")]
     arbiter: ArbiterSpec,
+    /// Fly the SEN of this policy file instead (the learned arbiter).
+    #[arg(long)]
+    policy: Option<PathBuf>,
     /// Episodes (default: the spec's).
     #[arg(long)]
     episodes: Option<u64>,
@@ -63,8 +66,11 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         config.trace = TraceMode::All;
     }
     let started = Instant::now();
-    let arbiter = args.arbiter.clone();
-    let report = run_battery(&spec, bank, || bat::agent(arbiter.build()), &config)?;
+    let choice = match &args.policy {
+        Some(path) => bat::Choice::Policy(bat::load_sen(path)?),
+        None => bat::Choice::Rule(args.arbiter.clone()),
+    };
+    let report = run_battery(&spec, bank, || bat::agent(choice.build()), &config)?;
     let seconds = started.elapsed().as_secs_f64();
     if let Some(path) = &args.trace {
         std::fs::write(path, &report.traces).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -75,7 +81,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         spec.name,
         report.episodes.len(),
         report.attempts,
-        args.arbiter,
+        choice,
         args.bank,
         seconds
     );

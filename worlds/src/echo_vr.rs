@@ -140,6 +140,20 @@ impl EchoVr {
     pub fn pose(&self) -> Pose {
         self.pose
     }
+
+    /// Change the task (food areas, levels, limits, rewards) and the start for later resets,
+    /// in the middle of an episode if need be: a training curriculum does so without a
+    /// reset (REFERENCE_MODEL §6). The current food stays where it is until it is caught.
+    pub fn set_task(&mut self, task: &TaskSpec, start: &StartSpec) {
+        self.task = task.clone();
+        self.start = *start;
+        let target_class = match task.target {
+            TargetKind::Food => EchoClass::Pole,
+            TargetKind::Trap => EchoClass::Plant,
+        };
+        let i = self.target_index();
+        self.objects[i].class = target_class;
+    }
     pub fn objects(&self) -> &[Object] {
         &self.objects
     }

@@ -332,6 +332,17 @@ impl EchoBank {
         }
     }
 
+    /// Build every cell now, on all cores (each is a pure function of the source, so the
+    /// result is the same as building them lazily). A long run pays a few seconds up front
+    /// instead of stalls the first time each cell is heard. Returns the first error.
+    pub fn warm(&self) -> Result<(), BankError> {
+        use rayon::prelude::*;
+        self.grid()
+            .cells()
+            .par_iter()
+            .try_for_each(|c| self.cell(*c).map(|_| ()))
+    }
+
     /// Bytes held by the cells built so far.
     pub fn cached_bytes(&self) -> usize {
         self.cells

@@ -1,0 +1,98 @@
+//! The strategy-selection network (SEN) of the reference model (REFERENCE_MODEL §6): a DQN
+//! that picks, every step, which loop drives — as an [`Arbiter`] like any other — and its
+//! trainer.
+//!
+//! - [`network`]: the architecture, weights and initialisation; the [`network::Backend`] trait;
+//! - [`native`]: the hand-written backend (both cores); `dfdx_backend` (feature `dfdx`) the
+//!   dfdx 0.13 one, held to the same numbers by a test;
+//! - [`replay`], [`train`], [`checkpoint`], [`config`]: the faithful trainer and its options;
+//! - [`policy`]: the self-describing policy file.
+
+pub mod checkpoint;
+pub mod config;
+#[cfg(feature = "dfdx")]
+pub mod dfdx_backend;
+pub mod native;
+pub mod network;
+pub mod policy;
+pub mod replay;
+pub mod train;
+
+use brooks::{Arbiter, ArbiterInput, Decision, Features, Reasons, Rng, ScoreKind};
+use network::Weights;
+use policy::PolicyMeta;
+use std::borrow::Cow;
+
+/// The SEN as an arbiter: the loop with the highest Q drives; both Q-values go to the trace.
+#[derive(Clone, Debug)]
+pub struct Sen {
+    weights: Weights,
+    actions: Vec<String>,
+    features: Vec<f32>,
+    q: Vec<f32>,
+}
+
+impl Sen {
+    pub fn new(weights: Weights, actions: Vec<String>) -> Self {
+        let (inputs, n) = (weights.architecture.inputs, weights.architecture.actions);
+        Self {
+            weights,
+            actions,
+            features: vec![0.0; inputs],
+            q: vec![0.0; n],
+        }
+    }
+
+    pub fn from_policy(weights: Weights, meta: &PolicyMeta) -> Self {
+        Self::new(weights, meta.actions.clone())
+    }
+
+    pub fn weights(&self) -> &Weights {
+        &self.weights
+    }
+
+    /// Q-values of a feature vector.
+    pub fn q_values(&mut self, features: &[f32]) -> &[f32] {
+        self.weights.q_values(features, &mut self.q);
+        &self.q
+    }
+}
+
+impl<P: Features, F> Arbiter<P, F> for Sen {
+    fn decide(&mut self, input: &ArbiterInput<'_, P, F>, _rng: &mut Rng) -> Decision {
+        if input.percept.feature_len() == self.features.len() {
+            input.percept.write_features(&mut self.features);
+        } else {
+            // Assembly checks the action names, not the percept size; a mismatched percept
+            // reads as silence rather than out of bounds.
+            self.features.iter_mut().for_each(|v| *v = 0.0);
+        }
+        self.weights.q_values(&self.features, &mut self.q);
+        let mut best = 0;
+        for (i, v) in self.q.iter().enumerate() {
+            if *v > self.q[best] {
+                best = i;
+            }
+        }
+        Decision::select(
+            best,
+            Reasons::scores(ScoreKind::QValues, self.q.iter().map(|v| *v as f64)),
+        )
+    }
+
+    fn name(&self) -> Cow<'static, str> {
+        Cow::Borrowed("sen")
+    }
+
+    fn accepts(&self, loop_names: &[Cow<'static, str>]) -> Result<(), String> {
+        let names: Vec<&str> = loop_names.iter().map(|n| n.as_ref()).collect();
+        if names == self.actions.iter().map(String::as_str).collect::<Vec<_>>() {
+            Ok(())
+        } else {
+            Err(format!(
+                "the policy's actions are {:?}, the agent's loops {:?}",
+                self.actions, names
+            ))
+        }
+    }
+}

@@ -1,0 +1,694 @@
+//! The faithful DQN trainer of the SEN (REFERENCE_MODEL §6), in one place and in the order it
+//! runs, after CleanRL's `dqn.py`: seeding, buffer, warm-up, the loop (act ε-greedily, store,
+//! sample, TD target, gradient step, target update), evaluation and early stop, checkpoints.
+//!
+//! Faithful defaults: ε = 0.8 constant; uniform replay of 500,000; 1000 random warm-up steps;
+//! batch 1024; Adam 1e-4 (0.9, 0.999, 1e-7); γ = 0.999; squared TD error; target copied after
+//! every step; one environment step and one gradient step per iteration; an extra iteration
+//! for each reset; time-outs end the bootstrap. Options (ε decay, Huber, target period and τ,
+//! batch size, Double DQN, dueling head) are named fields of the spec.
+
+use super::checkpoint::{self, EpisodeProgress, TrainerState};
+use super::config::TrainingSpec;
+use super::network::{Backend, Net};
+use super::replay::{Batch, Replay};
+use brooks::{EnvError, Environment, Features, SeedTree};
+use rand::Rng as _;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum TrainError {
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+    #[error("{0}")]
+    Resume(String),
+}
+
+/// An environment the trainer can move through the curriculum.
+pub trait Curriculum: Environment<Action = usize> {
+    /// Switch to phase `phase`'s task. Takes effect immediately (the reference switches in
+    /// the middle of an episode, with no forced reset); start poses apply from the next reset.
+    fn set_phase(&mut self, phase: usize);
+}
+
+/// One evaluation, as the metrics log records it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    pub iteration: u64,
+    pub phase: String,
+    pub average_return: f64,
+    /// Average of the confirmation episodes, when the early-stop threshold was crossed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confirmation: Option<f64>,
+    /// Mean loss of the gradient steps since the previous evaluation.
+    pub loss: f64,
+    pub epsilon: f64,
+    pub episodes: u64,
+    pub wall_time_s: f64,
+}
+
+/// Hooks for progress display and logs (the trainer itself only uses `tracing`).
+pub trait Observer {
+    fn iteration(&mut self, _iteration: u64) {}
+    fn evaluation(&mut self, _evaluation: &Evaluation) {}
+}
+
+impl Observer for () {}
+
+pub struct Trainer<E: Curriculum, B: Backend> {
+    spec: TrainingSpec,
+    root: SeedTree,
+    env: E,
+    eval_env: E,
+    backend: B,
+    replay: Replay,
+    state: TrainerState,
+    phase: usize,
+    need_reset: bool,
+    observation: Vec<f32>,
+    batch: Batch,
+    targets: Vec<f32>,
+    q_next: Vec<f32>,
+    q_online_next: Vec<f32>,
+    started: Instant,
+}
+
+/// Index of the largest value (the first on ties, as TF's argmax).
+fn argmax(q: &[f32]) -> usize {
+    let mut best = 0;
+    for (i, v) in q.iter().enumerate() {
+        if *v > q[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+impl<E, B> Trainer<E, B>
+where
+    E: Curriculum,
+    E::Observation: Features,
+    B: Backend,
+{
+    /// A fresh run: warm-up collection happens in the first [`Trainer::run`].
+    pub fn new(spec: TrainingSpec, spec_text: String, seed: u64, env: E, eval_env: E, backend: B) -> Self {
+        let root = SeedTree::new(seed);
+        let width = backend.architecture().inputs;
+        let state = TrainerState {
+            spec: spec_text.clone(),
+            seed,
+            iteration: 0,
+            gradient_steps: 0,
+            episodes: 0,
+            evaluations: 0,
+            rng: root.child("trainer").rng(),
+            online: backend.weights(Net::Online),
+            target: backend.weights(Net::Target),
+            optimizer: backend.optimizer_state(),
+            current: None,
+            stopped_at: None,
+            loss_sum: 0.0,
+            loss_count: 0,
+            seconds: 0.0,
+        };
+        Self {
+            replay: Replay::new(spec.dqn.replay_capacity, width),
+            spec,
+
+            root,
+            env,
+            eval_env,
+            backend,
+            state,
+            phase: usize::MAX,
+            need_reset: true,
+            observation: vec![0.0; width],
+            batch: Batch::default(),
+            targets: Vec::new(),
+            q_next: Vec::new(),
+            q_online_next: Vec::new(),
+            started: Instant::now(),
+        }
+    }
+
+    /// Continue from a checkpoint folder. The spec must be the one the run started with.
+    pub fn resume(
+        spec: TrainingSpec,
+        spec_text: String,
+        dir: &Path,
+        env: E,
+        eval_env: E,
+        mut backend: B,
+    ) -> Result<Self, TrainError> {
+        let (state, replay) = checkpoint::load(dir).map_err(TrainError::Checkpoint)?;
+        if state.spec != spec_text {
+            return Err(TrainError::Resume(format!(
+                "{} was written with another training spec",
+                dir.display()
+            )));
+        }
+        backend.set_weights(&state.online, &state.target);
+        backend.set_optimizer_state(state.optimizer.clone());
+        let mut t = Self::new(spec, spec_text, state.seed, env, eval_env, backend);
+        t.replay = replay;
+        t.state = state;
+        // Rebuild the episode under way by re-stepping it from its seed.
+        if let Some(progress) = t.state.current.clone() {
+            t.reset_env(progress.episode)?;
+            for &(action, phase) in &progress.steps {
+                t.enter_phase(phase as usize);
+                let step = t.env.step(&(action as usize))?;
+                step.observation.write_features(&mut t.observation);
+            }
+            t.state.current = Some(progress);
+            t.need_reset = false;
+        }
+        let phase = t.spec.phase_of(t.state.iteration);
+        t.enter_phase(phase);
+        Ok(t)
+    }
+
+    pub fn iteration(&self) -> u64 {
+        self.state.iteration
+    }
+    pub fn stopped_at(&self) -> Option<u64> {
+        self.state.stopped_at
+    }
+    pub fn backend(&self) -> &B {
+        &self.backend
+    }
+    pub fn replay(&self) -> &Replay {
+        &self.replay
+    }
+    pub fn episodes(&self) -> u64 {
+        self.state.episodes
+    }
+    /// Wall time of the run so far, over all sessions, s.
+    pub fn seconds(&self) -> f64 {
+        self.state.seconds + self.started.elapsed().as_secs_f64()
+    }
+
+    fn enter_phase(&mut self, phase: usize) {
+        if phase != self.phase {
+            self.env.set_phase(phase);
+            self.eval_env.set_phase(phase);
+            self.phase = phase;
+        }
+    }
+
+    fn reset_env(&mut self, episode: u64) -> Result<(), TrainError> {
+        let seed = self.root.child("train").index(episode).value();
+        let (observation, _) = self.env.reset(seed)?;
+        observation.write_features(&mut self.observation);
+        self.state.current = Some(EpisodeProgress {
+            episode,
+            steps: Vec::new(),
+        });
+        Ok(())
+    }
+
+    fn greedy(backend: &mut B, observation: &[f32]) -> usize {
+        let mut q = [0.0f32; 16];
+        let n = backend.architecture().actions.min(16);
+        backend.q_values(Net::Online, observation, 1, &mut q[..n]);
+        argmax(&q[..n])
+    }
+
+    /// One interaction with the environment: a reset when one is due, otherwise an ε-greedy
+    /// (or random) step, stored in the buffer. Returns whether the iteration was spent on a reset.
+    fn interact(&mut self, random_policy: bool) -> Result<bool, TrainError> {
+        if self.need_reset {
+            let episode = self.state.episodes;
+            self.state.episodes += 1;
+            self.reset_env(episode)?;
+            self.replay.start_episode(&self.observation);
+            self.need_reset = false;
+            if self.spec.dqn.reset_iteration {
+                return Ok(true);
+            }
+        }
+        let epsilon = self.spec.dqn.exploration.epsilon(self.state.iteration);
+        let n_actions = self.backend.architecture().actions;
+        let explore = random_policy || self.state.rng.gen::<f64>() < epsilon;
+        let action = if explore {
+            self.state.rng.gen_range(0..n_actions)
+        } else {
+            Self::greedy(&mut self.backend, &self.observation)
+        };
+        let step = self.env.step(&action)?;
+        let over = step.terminated || step.truncated;
+        let terminal = step.terminated || (step.truncated && self.spec.dqn.timeouts_terminal);
+        let reward = step.reward as f32;
+        step.observation.write_features(&mut self.observation);
+        self.replay
+            .push_step(action as u8, reward, &self.observation, terminal, over);
+        if let Some(progress) = self.state.current.as_mut() {
+            progress.steps.push((action as u8, self.phase.min(255) as u8));
+        }
+        if over {
+            self.need_reset = true;
+            self.state.current = None;
+        }
+        Ok(false)
+    }
+
+    /// One gradient step on a sampled batch, then the target update.
+    fn learn(&mut self) {
+        let d = &self.spec.dqn;
+        if !self.replay.sample(d.batch_size, &mut self.state.rng, &mut self.batch) {
+            return;
+        }
+        let n = self.batch.actions.len();
+        let a = self.backend.architecture().actions;
+        self.q_next.resize(n * a, 0.0);
+        self.backend
+            .q_values(Net::Target, &self.batch.next_observations, n, &mut self.q_next);
+        if d.double_dqn {
+            self.q_online_next.resize(n * a, 0.0);
+            self.backend
+                .q_values(Net::Online, &self.batch.next_observations, n, &mut self.q_online_next);
+        }
+        self.targets.clear();
+        for i in 0..n {
+            let next = &self.q_next[i * a..(i + 1) * a];
+            let value = if d.double_dqn {
+                next[argmax(&self.q_online_next[i * a..(i + 1) * a])]
+            } else {
+                next[argmax(next)]
+            };
+            let bootstrap = if self.batch.ends[i] {
+                0.0
+            } else {
+                d.gamma as f32 * value
+            };
+            self.targets.push(self.batch.rewards[i] + bootstrap);
+        }
+        let loss = self
+            .backend
+            .train(&self.batch.observations, &self.batch.actions, &self.targets, d.loss);
+        self.state.loss_sum += loss as f64;
+        self.state.loss_count += 1;
+        self.state.gradient_steps += 1;
+        if self.state.gradient_steps % d.target_period == 0 {
+            self.backend.update_target(d.target_tau);
+        }
+    }
+
+    /// The average return of `episodes` greedy episodes on the evaluation environment.
+    fn evaluate(&mut self, episodes: u64) -> Result<f64, TrainError> {
+        let mut total = 0.0;
+        let mut obs = self.observation.clone();
+        for j in 0..episodes {
+            let seed = self.root.child("eval").index(self.state.evaluations).index(j).value();
+            let (o, _) = self.eval_env.reset(seed)?;
+            o.write_features(&mut obs);
+            for _ in 0..1_000_000 {
+                let action = Self::greedy(&mut self.backend, &obs);
+                let t = self.eval_env.step(&action)?;
+                total += t.reward;
+                t.observation.write_features(&mut obs);
+                if t.terminated || t.truncated {
+                    break;
+                }
+            }
+        }
+        self.state.evaluations += 1;
+        Ok(total / episodes.max(1) as f64)
+    }
+
+    fn save(&mut self, dir: &Path) -> Result<(), TrainError> {
+        self.state.online = self.backend.weights(Net::Online);
+        self.state.target = self.backend.weights(Net::Target);
+        self.state.optimizer = self.backend.optimizer_state();
+        let mut state = self.state.clone();
+        state.seconds = self.seconds();
+        checkpoint::save(dir, &state, &self.replay).map_err(TrainError::Checkpoint)
+    }
+
+    /// Train until iteration `until` (a total over all sessions), the early stop, or the
+    /// spec's budget; checkpoints go to `checkpoints` every `checkpoint_every` iterations and
+    /// at the end.
+    pub fn run(&mut self, until: u64, checkpoints: &Path, observer: &mut dyn Observer) -> Result<(), TrainError> {
+        let until = until.min(self.spec.max_iterations);
+        if self.state.iteration == 0 && self.replay.is_empty() {
+            // Warm-up: random-policy steps before the first iteration (TF-Agents'
+            // initial collect driver); they do not count as iterations.
+            self.enter_phase(self.spec.phase_of(0));
+            for _ in 0..self.spec.dqn.warmup_steps {
+                self.interact(true)?;
+            }
+        }
+        while self.state.iteration < until && self.state.stopped_at.is_none() {
+            let i = self.state.iteration;
+            self.enter_phase(self.spec.phase_of(i));
+            self.interact(false)?;
+            self.learn();
+            self.state.iteration += 1;
+            observer.iteration(self.state.iteration);
+            let e = self.spec.evaluation;
+            if self.state.iteration % e.every == 0 {
+                let average_return = self.evaluate(e.episodes)?;
+                let confirmation = if average_return > e.stop_above {
+                    Some(self.evaluate(e.confirm_episodes)?)
+                } else {
+                    None
+                };
+                if confirmation.is_some_and(|c| c > e.stop_above) {
+                    self.state.stopped_at = Some(self.state.iteration);
+                }
+                let record = Evaluation {
+                    iteration: self.state.iteration,
+                    phase: self
+                        .spec
+                        .phases
+                        .get(self.phase)
+                        .map(|p| p.name.clone())
+                        .unwrap_or_default(),
+                    average_return,
+                    confirmation,
+                    loss: if self.state.loss_count > 0 {
+                        self.state.loss_sum / self.state.loss_count as f64
+                    } else {
+                        0.0
+                    },
+                    epsilon: self.spec.dqn.exploration.epsilon(self.state.iteration),
+                    episodes: self.state.episodes,
+                    wall_time_s: self.seconds(),
+                };
+                tracing::info!(
+                    iteration = record.iteration,
+                    average_return,
+                    loss = record.loss,
+                    "evaluation"
+                );
+                self.state.loss_sum = 0.0;
+                self.state.loss_count = 0;
+                observer.evaluation(&record);
+            }
+            if self.state.iteration % self.spec.checkpoint_every == 0 {
+                self.save(checkpoints)?;
+            }
+        }
+        self.save(checkpoints)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::config::{BackendKind, DqnConfig, EvaluationConfig, Exploration, Phase, TrainingSpec};
+    use super::super::native::NativeBackend;
+    use super::super::network::{AdamConfig, Architecture, Loss, Weights};
+    use super::*;
+    use brooks::{EnvError, Transition};
+
+    /// A corridor of 6 cells: action 1 steps right, action 0 left; cell 5 pays +2 and ends
+    /// the episode; 20 steps at most. The observation is the one-hot cell.
+    #[derive(Default)]
+    struct Chain {
+        cell: usize,
+        steps: u32,
+        obs: ChainObs,
+        over: bool,
+    }
+
+    #[derive(Clone, Default, PartialEq, Debug)]
+    struct ChainObs([f32; 6]);
+
+    impl Features for ChainObs {
+        fn feature_len(&self) -> usize {
+            6
+        }
+        fn write_features(&self, out: &mut [f32]) {
+            out.copy_from_slice(&self.0);
+        }
+    }
+
+    impl Chain {
+        fn observe(&mut self) {
+            self.obs = ChainObs::default();
+            self.obs.0[self.cell] = 1.0;
+        }
+    }
+
+    impl Environment for Chain {
+        type Observation = ChainObs;
+        type Action = usize;
+        type Info = ();
+        fn reset(&mut self, _seed: u64) -> Result<(&ChainObs, ()), EnvError> {
+            (self.cell, self.steps, self.over) = (0, 0, false);
+            self.observe();
+            Ok((&self.obs, ()))
+        }
+        fn step(&mut self, action: &usize) -> Result<Transition<'_, ChainObs, ()>, EnvError> {
+            if self.over {
+                return Err(EnvError::EpisodeOver);
+            }
+            self.cell = if *action == 1 {
+                (self.cell + 1).min(5)
+            } else {
+                self.cell.saturating_sub(1)
+            };
+            self.steps += 1;
+            self.observe();
+            let terminated = self.cell == 5;
+            let truncated = !terminated && self.steps >= 20;
+            self.over = terminated || truncated;
+            Ok(Transition {
+                observation: &self.obs,
+                reward: if terminated { 2.0 } else { 0.0 },
+                terminated,
+                truncated,
+                info: (),
+            })
+        }
+        fn observation(&self) -> &ChainObs {
+            &self.obs
+        }
+    }
+
+    impl Curriculum for Chain {
+        fn set_phase(&mut self, _phase: usize) {}
+    }
+
+    fn spec(exploration: f64) -> TrainingSpec {
+        TrainingSpec {
+            name: "chain".into(),
+            description: String::new(),
+            architecture: Architecture {
+                inputs: 6,
+                hidden: vec![16, 16],
+                actions: 2,
+                dueling: false,
+            },
+            backend: BackendKind::Native,
+            dqn: DqnConfig {
+                replay_capacity: 5000,
+                warmup_steps: 100,
+                batch_size: 32,
+                gamma: 0.9,
+                adam: AdamConfig {
+                    learning_rate: 1e-3,
+                    ..AdamConfig::default()
+                },
+                loss: Loss::Squared,
+                target_period: 1,
+                target_tau: 1.0,
+                exploration: Exploration {
+                    start: exploration,
+                    end: exploration,
+                    decay_iterations: 0,
+                },
+                double_dqn: false,
+                timeouts_terminal: true,
+                reset_iteration: true,
+            },
+            evaluation: EvaluationConfig {
+                every: 1000,
+                episodes: 3,
+                stop_above: 100.0,
+                confirm_episodes: 3,
+            },
+            max_iterations: 100_000,
+            checkpoint_every: 5000,
+            phases: vec![Phase {
+                name: "all".into(),
+                experiment: "-".into(),
+                iterations: None,
+            }],
+        }
+    }
+
+    fn trainer(spec: &TrainingSpec, seed: u64) -> Trainer<Chain, NativeBackend> {
+        let backend = NativeBackend::new(Weights::initial(&spec.architecture, SeedTree::new(seed)), spec.dqn.adam);
+        Trainer::new(
+            spec.clone(),
+            "chain".into(),
+            seed,
+            Chain::default(),
+            Chain::default(),
+            backend,
+        )
+    }
+
+    #[test]
+    fn a_tiny_run_learns_the_chain() {
+        let spec = spec(0.5);
+        let mut t = trainer(&spec, 1);
+        let dir = tempfile::tempdir().unwrap();
+        t.run(4000, dir.path(), &mut ()).unwrap();
+        // Greedy from the start: straight to the reward in 5 steps.
+        let mut env = Chain::default();
+        let (o, _) = env.reset(0).unwrap();
+        let mut obs = vec![0.0; 6];
+        o.write_features(&mut obs);
+        let mut backend = NativeBackend::new(t.backend().weights(Net::Online), spec.dqn.adam);
+        for step in 0..5 {
+            let a = Trainer::<Chain, NativeBackend>::greedy(&mut backend, &obs);
+            assert_eq!(a, 1, "step {step}: the greedy policy should move right");
+            let s = env.step(&a).unwrap();
+            s.observation.write_features(&mut obs);
+        }
+    }
+
+    #[test]
+    fn the_target_is_copied_after_every_step_with_period_one() {
+        let spec = spec(1.0);
+        let mut t = trainer(&spec, 2);
+        let dir = tempfile::tempdir().unwrap();
+        t.run(50, dir.path(), &mut ()).unwrap();
+        let before = t.backend().weights(Net::Online);
+        t.learn();
+        assert_ne!(
+            t.backend().weights(Net::Online),
+            before,
+            "the step moved the online network"
+        );
+        assert_eq!(t.backend().weights(Net::Target), t.backend().weights(Net::Online));
+        // Terminal samples are not bootstrapped.
+        for i in 0..t.batch.actions.len() {
+            if t.batch.ends[i] {
+                assert_eq!(t.targets[i], t.batch.rewards[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn the_td_target_is_r_plus_gamma_max_q_target() {
+        let spec = spec(1.0);
+        let mut t = trainer(&spec, 3);
+        let dir = tempfile::tempdir().unwrap();
+        t.run(20, dir.path(), &mut ()).unwrap();
+        // Freeze a distinct target network, then take one step and check every target.
+        let frozen = Weights::initial(&spec.architecture, SeedTree::new(99));
+        let online = t.backend().weights(Net::Online);
+        t.backend.set_weights(&online, &frozen);
+        t.spec.dqn.target_period = 1_000_000;
+        t.learn();
+        for i in 0..t.batch.actions.len() {
+            let mut q = [0.0f32; 2];
+            frozen.q_values(&t.batch.next_observations[i * 6..(i + 1) * 6], &mut q);
+            let expected = if t.batch.ends[i] {
+                t.batch.rewards[i]
+            } else {
+                t.batch.rewards[i] + 0.9 * q[0].max(q[1])
+            };
+            assert!(
+                (t.targets[i] - expected).abs() < 1e-5,
+                "sample {i}: {} vs {expected}",
+                t.targets[i]
+            );
+        }
+        assert_eq!(
+            t.backend().weights(Net::Target),
+            frozen,
+            "no target update before the period"
+        );
+    }
+
+    /// The actions the agent took (warm-up excluded) over `steps` interactions.
+    fn actions_taken(t: &mut Trainer<Chain, NativeBackend>, steps: usize) -> Vec<(u8, usize)> {
+        let mut taken = Vec::new();
+        for _ in 0..steps {
+            let greedy = Trainer::<Chain, NativeBackend>::greedy(&mut t.backend, &t.observation.clone());
+            let before = t.state.current.as_ref().map_or(0, |p| p.steps.len());
+            t.interact(false).unwrap();
+            if let Some(p) = &t.state.current {
+                if p.steps.len() > before {
+                    taken.push((p.steps[before].0, greedy));
+                }
+            }
+        }
+        taken
+    }
+
+    #[test]
+    fn epsilon_greedy_explores_at_the_configured_rate() {
+        // ε = 1: uniform over both actions.
+        let mut t = trainer(&spec(1.0), 5);
+        let taken = actions_taken(&mut t, 4000);
+        let share = taken.iter().filter(|(a, _)| *a == 0).count() as f64 / taken.len() as f64;
+        assert!((0.45..0.55).contains(&share), "ε = 1 picks uniformly: {share}");
+        // ε = 0: always the greedy action.
+        let mut t = trainer(&spec_greedy(), 5);
+        let taken = actions_taken(&mut t, 500);
+        assert!(!taken.is_empty() && taken.iter().all(|(a, g)| *a as usize == *g));
+        // ε = 0.8 (faithful): 80 % random, so ≈ 40 % of actions differ from a fixed greedy one.
+        let mut t = trainer(&spec(0.8), 5);
+        let taken = actions_taken(&mut t, 4000);
+        let off = taken.iter().filter(|(a, g)| *a as usize != *g).count() as f64 / taken.len() as f64;
+        assert!((0.35..0.45).contains(&off), "ε = 0.8: {off} of actions are not greedy");
+    }
+
+    fn spec_greedy() -> TrainingSpec {
+        spec(0.0)
+    }
+
+    #[test]
+    fn resuming_is_bit_identical() {
+        let spec = spec(0.5);
+        let straight_dir = tempfile::tempdir().unwrap();
+        let mut straight = trainer(&spec, 7);
+        straight.run(20_000, straight_dir.path(), &mut ()).unwrap();
+        let first_dir = tempfile::tempdir().unwrap();
+        let mut first = trainer(&spec, 7);
+        first.run(10_000, first_dir.path(), &mut ()).unwrap();
+        drop(first);
+        let backend = NativeBackend::new(Weights::initial(&spec.architecture, SeedTree::new(7)), spec.dqn.adam);
+        let mut resumed = Trainer::resume(
+            spec.clone(),
+            "chain".into(),
+            first_dir.path(),
+            Chain::default(),
+            Chain::default(),
+            backend,
+        )
+        .unwrap();
+        resumed.run(20_000, first_dir.path(), &mut ()).unwrap();
+        assert_eq!(resumed.iteration(), 20_000);
+        assert_eq!(
+            resumed.backend().weights(Net::Online),
+            straight.backend().weights(Net::Online)
+        );
+        assert_eq!(
+            resumed.backend().weights(Net::Target),
+            straight.backend().weights(Net::Target)
+        );
+        assert_eq!(resumed.replay(), straight.replay());
+        // A different spec is refused.
+        let backend = NativeBackend::new(Weights::initial(&spec.architecture, SeedTree::new(7)), spec.dqn.adam);
+        assert!(Trainer::resume(
+            spec,
+            "other".into(),
+            first_dir.path(),
+            Chain::default(),
+            Chain::default(),
+            backend
+        )
+        .is_err());
+    }
+}

@@ -1,0 +1,247 @@
+//! `brooks train SPEC --seed S --out DIR [--iterations N] [--resume DIR]`: the SEN's DQN
+//! training (REFERENCE_MODEL §6) on the EchoVR training environment, with checkpoints,
+//! metrics and the final policy file in DIR.
+
+use crate::bat::{self, BankSpec, TrainingEnv};
+use brooks::{EnvError, Environment, Transition};
+use brooks_arbiters::sen::config::{BackendKind, TrainingSpec};
+use brooks_arbiters::sen::native::NativeBackend;
+use brooks_arbiters::sen::network::{Backend, Net, Weights};
+use brooks_arbiters::sen::policy::{self, PolicyMeta};
+use brooks_arbiters::sen::train::{Curriculum, Evaluation, Observer, Trainer};
+use brooks_worlds::echo_bank::EchoBank;
+use brooks_worlds::echo_vr::EchoInfo;
+use brooks_worlds::experiment::ExperimentSpec;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::collections::BTreeMap;
+use std::error::Error;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    /// Training spec (specs/experiments/foraging-train.toml).
+    spec: PathBuf,
+    /// Seed of the run: network initialisation, exploration, sampling, every episode.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder: checkpoint/, metrics.jsonl, policy.safetensors.
+    #[arg(long)]
+    out: PathBuf,
+    /// Total iterations (over all sessions); default: the spec's budget.
+    #[arg(long)]
+    iterations: Option<u64>,
+    /// Continue the run whose output folder this is.
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// Echo bank: procedural (embedded), measured:DIR or layout:DIR.
+    #[arg(long, default_value = "procedural")]
+    bank: BankSpec,
+    #[arg(long, default_value_t = 1)]
+    bank_seed: u64,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// The training spec and the experiments of its phases, validated.
+pub struct Schedule {
+    pub spec: TrainingSpec,
+    pub text: String,
+    pub phases: Vec<ExperimentSpec>,
+}
+
+/// Load a training spec and every experiment it names (relative to its folder).
+pub fn load_schedule(path: &Path) -> Result<Schedule, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let spec: TrainingSpec = brooks::spec::parse(&text, &path.display().to_string()).map_err(|e| e.to_string())?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let phases = spec
+        .phases
+        .iter()
+        .map(|p| bat::load_experiment(&dir.join(&p.experiment)))
+        .collect::<Result<Vec<_>, _>>()?;
+    if let Some(first) = phases.first() {
+        if let Some(other) = phases.iter().find(|p| p.arena != first.arena) {
+            return Err(format!(
+                "{}: phase `{}` changes the arena; a curriculum switches tasks within one arena",
+                path.display(),
+                other.name
+            ));
+        }
+    }
+    Ok(Schedule { spec, text, phases })
+}
+
+/// The training environment moved through the curriculum's phases.
+pub struct CurriculumEnv {
+    env: TrainingEnv,
+    phases: Vec<ExperimentSpec>,
+}
+
+impl CurriculumEnv {
+    pub fn new(phases: &[ExperimentSpec], bank: Arc<EchoBank>) -> Result<Self, Box<dyn Error>> {
+        let first = phases.first().ok_or("a training spec needs at least one phase")?;
+        Ok(Self {
+            env: bat::training_env(first, bank)?,
+            phases: phases.to_vec(),
+        })
+    }
+}
+
+impl Environment for CurriculumEnv {
+    type Observation = brooks::BinauralEnvelope;
+    type Action = usize;
+    type Info = EchoInfo;
+
+    fn reset(&mut self, seed: u64) -> Result<(&Self::Observation, EchoInfo), EnvError> {
+        self.env.reset(seed)
+    }
+    fn step(&mut self, action: &usize) -> Result<Transition<'_, Self::Observation, EchoInfo>, EnvError> {
+        self.env.step(action)
+    }
+    fn observation(&self) -> &Self::Observation {
+        self.env.observation()
+    }
+}
+
+impl Curriculum for CurriculumEnv {
+    fn set_phase(&mut self, phase: usize) {
+        if let Some(p) = self.phases.get(phase) {
+            self.env.world_mut().set_task(&p.task, &p.run.start);
+        }
+    }
+}
+
+/// Progress bar and metrics log.
+struct Progress {
+    bar: Option<ProgressBar>,
+    metrics: std::fs::File,
+    last_return: Option<f64>,
+    evaluations: Vec<Evaluation>,
+}
+
+impl Observer for Progress {
+    fn iteration(&mut self, iteration: u64) {
+        if let Some(bar) = &self.bar {
+            if iteration % 100 == 0 {
+                bar.set_position(iteration);
+            }
+        }
+    }
+
+    fn evaluation(&mut self, e: &Evaluation) {
+        self.last_return = Some(e.average_return);
+        if let Ok(line) = serde_json::to_string(e) {
+            let _ = writeln!(self.metrics, "{line}");
+            let _ = self.metrics.flush();
+        }
+        if let Some(bar) = &self.bar {
+            bar.set_message(format!("{} · last average return {:.1}", e.phase, e.average_return));
+        }
+        self.evaluations.push(e.clone());
+    }
+}
+
+/// Build the backend the spec asks for.
+fn backend(spec: &TrainingSpec, weights: Weights) -> Result<Box<dyn Backend>, String> {
+    match spec.backend {
+        BackendKind::Native => Ok(Box::new(NativeBackend::new(weights, spec.dqn.adam))),
+        BackendKind::Dfdx => {
+            #[cfg(feature = "dfdx")]
+            {
+                brooks_arbiters::sen::dfdx_backend::DfdxBackend::new(weights, spec.dqn.adam)
+                    .map(|b| Box::new(b) as Box<dyn Backend>)
+                    .ok_or_else(|| "the dfdx backend runs the faithful architecture only".to_string())
+            }
+            #[cfg(not(feature = "dfdx"))]
+            {
+                Err("this build has no dfdx backend (feature `dfdx` of brooks-cli)".to_string())
+            }
+        }
+    }
+}
+
+pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
+    let schedule = load_schedule(&args.spec)?;
+    let spec = schedule.spec.clone();
+    let bank = args.bank.open(args.bank_seed)?;
+    bank.warm()?;
+    let env = CurriculumEnv::new(&schedule.phases, bank.clone())?;
+    let eval_env = CurriculumEnv::new(&schedule.phases, bank)?;
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let checkpoints = args.out.join("checkpoint");
+    let initial = Weights::initial(&spec.architecture, brooks::SeedTree::new(args.seed).child("sen"));
+    let backend = backend(&spec, initial)?;
+    let mut trainer = match &args.resume {
+        Some(dir) => Trainer::resume(
+            spec.clone(),
+            schedule.text.clone(),
+            &dir.join("checkpoint"),
+            env,
+            eval_env,
+            backend,
+        )?,
+        None => Trainer::new(spec.clone(), schedule.text.clone(), args.seed, env, eval_env, backend),
+    };
+    let until = args.iterations.unwrap_or(spec.max_iterations).min(spec.max_iterations);
+    let metrics = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(args.out.join("metrics.jsonl"))
+        .map_err(|e| format!("{}: {e}", args.out.join("metrics.jsonl").display()))?;
+    let bar = (!args.quiet).then(|| {
+        let bar = ProgressBar::new(until);
+        bar.set_style(
+            ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} it · {per_sec} · eta {eta} · {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        bar.set_position(trainer.iteration());
+        bar
+    });
+    let mut progress = Progress {
+        bar,
+        metrics,
+        last_return: None,
+        evaluations: Vec::new(),
+    };
+    trainer.run(until, &checkpoints, &mut progress)?;
+    if let Some(bar) = &progress.bar {
+        bar.finish();
+    }
+    let mut notes = BTreeMap::new();
+    if let Some(stop) = trainer.stopped_at() {
+        notes.insert("early_stop_iteration".to_string(), stop.to_string());
+    }
+    if let Some(r) = progress.last_return {
+        notes.insert("last_average_return".to_string(), format!("{r:.2}"));
+    }
+    if let Some(c) = progress.evaluations.last().and_then(|e| e.confirmation) {
+        notes.insert("confirmation_average_return".to_string(), format!("{c:.2}"));
+    }
+    notes.insert("wall_time_s".to_string(), format!("{:.0}", trainer.seconds()));
+    notes.insert("bank".to_string(), args.bank.to_string());
+    let meta = PolicyMeta {
+        architecture: spec.architecture.clone(),
+        actions: bat::loops().iter().map(|l| l.name().into_owned()).collect(),
+        observation: policy::bat_observation(),
+        training_spec: schedule.text,
+        seed: args.seed,
+        iterations: trainer.iteration(),
+        notes,
+    };
+    let path = args.out.join("policy.safetensors");
+    policy::save(&path, &trainer.backend().weights(Net::Online), &meta)?;
+    println!(
+        "trained {} iterations ({} episodes) in {:.0} s{}; policy written to {}",
+        trainer.iteration(),
+        trainer.episodes(),
+        trainer.seconds(),
+        trainer
+            .stopped_at()
+            .map_or(String::new(), |s| format!(", early stop at {s}")),
+        path.display()
+    );
+    Ok(())
+}
