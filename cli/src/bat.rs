@@ -230,13 +230,71 @@ pub fn subsumption() -> Priority<BinauralEnvelope, EchoCues> {
 /// An experiment spec from a file, with synthesis trimmed to the samples the cochlea reads
 /// (its 50 bins cover 6250 of the 7000; the filters are causal, so the percept is the same).
 pub fn load_experiment(path: &Path) -> Result<ExperimentSpec, String> {
-    let mut spec = ExperimentSpec::load(path).map_err(|e| e.to_string())?;
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    parse_experiment(&text, &path.display().to_string())
+}
+
+/// [`load_experiment`] from text.
+pub fn parse_experiment(text: &str, origin: &str) -> Result<ExperimentSpec, String> {
+    let mut spec = ExperimentSpec::parse(text, origin).map_err(|e| e.to_string())?;
     let cochlea = Cochlea::default();
     spec.synthesis.samples = spec
         .synthesis
         .samples
         .min(cochlea.config().bins * cochlea.config().block_samples);
     Ok(spec)
+}
+
+/// The experiments of the paper, embedded so that `brooks reproduce` runs from anywhere.
+pub const EXPERIMENTS: [(&str, &str); 6] = [
+    ("box-maze", include_str!("../../specs/experiments/box-maze.toml")),
+    ("donut-maze", include_str!("../../specs/experiments/donut-maze.toml")),
+    ("trap-box", include_str!("../../specs/experiments/trap-box.toml")),
+    ("trap-donut", include_str!("../../specs/experiments/trap-donut.toml")),
+    (
+        "actuator-noise",
+        include_str!("../../specs/experiments/actuator-noise.toml"),
+    ),
+    ("heat-map", include_str!("../../specs/experiments/heat-map.toml")),
+];
+
+/// The committed default policy: `models/sen-default.safetensors` in the working folder,
+/// else the one of the source tree this binary was built from.
+pub fn default_policy() -> PathBuf {
+    let here = PathBuf::from("models/sen-default.safetensors");
+    if here.is_file() {
+        return here;
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/sen-default.safetensors")
+}
+
+/// Everything a trace's episode header must say for `brooks replay` to rebuild the run.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunLabel {
+    pub experiment: String,
+    /// The experiment spec's TOML.
+    pub spec: String,
+    /// `sen` or a non-learned arbiter (`rule`, `fixed:avoid`, …).
+    pub arbiter: String,
+    #[serde(default)]
+    pub policy: Option<String>,
+    #[serde(default)]
+    pub policy_hash: Option<String>,
+    pub bank: String,
+    pub bank_seed: u64,
+}
+
+impl RunLabel {
+    pub fn to_label(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+}
+
+/// The content hash a policy file declares (checked when it is loaded).
+pub fn policy_hash(path: &Path) -> Option<String> {
+    let bytes = std::fs::read(path).ok()?;
+    let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).ok()?;
+    header.metadata().as_ref()?.get("content_hash").cloned()
 }
 
 /// The SEN's training environment for an experiment.

@@ -3,8 +3,13 @@
 
 pub mod bat;
 pub mod bench;
+pub mod compare;
 pub mod demo;
 pub mod echo;
+pub mod figures;
+pub mod paper;
 pub mod policy;
+pub mod replay;
+pub mod reproduce;
 pub mod run;
 pub mod train;

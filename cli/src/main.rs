@@ -3,7 +3,7 @@
 //! Thin by design: each subcommand parses its flags, calls the libraries and prints. Errors
 //! become one line on stderr and exit code 1 (2 for bad usage, from clap).
 
-use brooks_cli::{bench, demo, echo, policy, run, train};
+use brooks_cli::{bench, compare, demo, echo, policy, replay, reproduce, run, train};
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -22,6 +22,14 @@ struct Cli {
 enum Command {
     /// Run a battery of an experiment (specs/experiments/*.toml) with a non-learned arbiter.
     Run(run::RunArgs),
+    /// The paper's experiments: every battery with the SEN, results beside the paper's, figures.
+    Reproduce(reproduce::ReproduceArgs),
+    /// Combine the partial results of `brooks reproduce --shard K/N` runs.
+    Merge(reproduce::MergeArgs),
+    /// The same episodes under several arbiters, one table.
+    Compare(compare::CompareArgs),
+    /// Re-run one episode of a trace and check that it reproduces exactly.
+    Replay(replay::ReplayArgs),
     /// Train the SEN (the DQN strategy-selection network) on the EchoVR training task.
     Train(train::TrainArgs),
     /// Check and describe a policy file.
@@ -42,6 +50,10 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run::run(&args),
+        Command::Reproduce(args) => reproduce::run(&args),
+        Command::Merge(args) => reproduce::merge(&args),
+        Command::Compare(args) => compare::run(&args),
+        Command::Replay(args) => replay::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Policy(args) => policy::run(&args),
         Command::Echo(args) => echo::run(&args),

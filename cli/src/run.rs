@@ -60,8 +60,23 @@ pub fn rates_json(report: &BatteryReport) -> serde_json::Value {
 
 pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     let spec = bat::load_experiment(&args.spec)?;
+    let spec_text = std::fs::read_to_string(&args.spec).map_err(|e| format!("{}: {e}", args.spec.display()))?;
     let bank = args.bank.open(args.bank_seed)?;
     let mut config = BatteryConfig::new(args.episodes.unwrap_or(spec.run.episodes), args.seed);
+    config.label = bat::RunLabel {
+        experiment: spec.name.clone(),
+        spec: spec_text,
+        arbiter: if args.policy.is_some() {
+            "sen".into()
+        } else {
+            args.arbiter.to_string()
+        },
+        policy: args.policy.as_ref().map(|p| p.display().to_string()),
+        policy_hash: args.policy.as_deref().and_then(bat::policy_hash),
+        bank: args.bank.to_string(),
+        bank_seed: args.bank_seed,
+    }
+    .to_label();
     if args.trace.is_some() {
         config.trace = TraceMode::All;
     }

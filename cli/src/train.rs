@@ -125,7 +125,7 @@ struct Progress {
 impl Observer for Progress {
     fn iteration(&mut self, iteration: u64) {
         if let Some(bar) = &self.bar {
-            if iteration % 100 == 0 {
+            if iteration.is_multiple_of(100) {
                 bar.set_position(iteration);
             }
         }
@@ -214,13 +214,19 @@ pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
     if let Some(stop) = trainer.stopped_at() {
         notes.insert("early_stop_iteration".to_string(), stop.to_string());
     }
-    if let Some(r) = progress.last_return {
+    // The last evaluation of the run: this session's, or (a resume that ran no evaluation)
+    // the log's.
+    let logged = || -> Option<f64> {
+        let text = std::fs::read_to_string(args.out.join("metrics.jsonl")).ok()?;
+        let last: serde_json::Value = serde_json::from_str(text.lines().last()?).ok()?;
+        last["average_return"].as_f64()
+    };
+    if let Some(r) = progress.last_return.or_else(logged) {
         notes.insert("last_average_return".to_string(), format!("{r:.2}"));
     }
     if let Some(c) = progress.evaluations.last().and_then(|e| e.confirmation) {
         notes.insert("confirmation_average_return".to_string(), format!("{c:.2}"));
     }
-    notes.insert("wall_time_s".to_string(), format!("{:.0}", trainer.seconds()));
     notes.insert("bank".to_string(), args.bank.to_string());
     let meta = PolicyMeta {
         architecture: spec.architecture.clone(),

@@ -52,6 +52,9 @@ pub struct BatteryConfig {
     pub max_attempts_per_episode: u64,
     /// Run only the attempts `k` with `k % shards == shard` (cluster sharding; 0/1 = all).
     pub shard: (u64, u64),
+    /// The label written into each traced episode's header (default: the experiment's
+    /// name); tools that replay traces put there what they need to rebuild the run.
+    pub label: String,
 }
 
 impl BatteryConfig {
@@ -63,6 +66,7 @@ impl BatteryConfig {
             trace_percepts: false,
             max_attempts_per_episode: 20,
             shard: (0, 1),
+            label: String::new(),
         }
     }
 }
@@ -91,7 +95,17 @@ pub struct EpisodeResult {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BatteryReport {
     pub experiment: String,
+    /// Attempts needed: the index of the last kept episode + 1 (for a shard: how far its
+    /// attempts reach).
     pub attempts: u64,
+    /// How far the attempts were run (ahead of `attempts` by up to a parallel chunk); only
+    /// merging reads it, to check that a shard covered every attempt before the cut.
+    #[serde(default)]
+    pub reached: u64,
+    /// (k, n): this report holds shard k of n (0/1 for a whole battery).
+    pub shard: (u64, u64),
+    /// Episodes the battery keeps in all.
+    pub wanted: u64,
     pub episodes: Vec<EpisodeResult>,
     /// JSON Lines of the traced episodes, in order.
     #[serde(skip)]
@@ -174,82 +188,190 @@ where
     A: Arbiter<BinauralEnvelope, X::Frame> + Send,
     M: Fn() -> Result<Agent<Cochlea, X, A>, AssemblyError> + Sync,
 {
+    run_battery_with_progress(spec, bank, make_agent, config, &|_| {})
+}
+
+/// Episodes this shard must keep so that, merged with the others, the first `wanted`
+/// acceptable attempts in index order are all present: its share plus a margin of three
+/// standard deviations for protocols that discard attempts; everything for one shard.
+fn shard_target(wanted: u64, shards: u64, discards: bool) -> u64 {
+    if shards <= 1 || !discards {
+        return wanted.div_ceil(shards.max(1));
+    }
+    let share = wanted.div_ceil(shards);
+    share + 3 * (share as f64).sqrt().ceil() as u64 + 5
+}
+
+/// [`run_battery`], calling `progress` with the number of kept episodes as they accrue.
+pub fn run_battery_with_progress<X, A, M>(
+    spec: &ExperimentSpec,
+    bank: Arc<EchoBank>,
+    make_agent: M,
+    config: &BatteryConfig,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<BatteryReport, BatteryError>
+where
+    X: CueExtractor<BinauralEnvelope> + Send,
+    X::Frame: Serialize + Send,
+    A: Arbiter<BinauralEnvelope, X::Frame> + Send,
+    M: Fn() -> Result<Agent<Cochlea, X, A>, AssemblyError> + Sync,
+{
     make_agent()?; // fail early on an assembly error
     let root = SeedTree::new(config.seed).child("episode");
     let (shard, shards) = (config.shard.0, config.shard.1.max(1));
     let wanted = config.episodes;
-    let max_attempts = wanted
-        .saturating_mul(config.max_attempts_per_episode.max(1))
-        .max(wanted);
+    let discards = spec.protocol.redraw_timeouts || spec.protocol.successes_only;
+    // Without discards the attempts are exactly 0..wanted; with them, as many as it takes.
+    let max_attempts = if discards {
+        wanted
+            .saturating_mul(config.max_attempts_per_episode.max(1))
+            .max(wanted)
+    } else {
+        wanted
+    };
+    let target = shard_target(wanted, shards, discards);
+    let trace_limit = match config.trace {
+        TraceMode::None => 0,
+        TraceMode::First(n) => n,
+        TraceMode::All => u64::MAX,
+    };
+    let label = if config.label.is_empty() {
+        spec.name.clone()
+    } else {
+        config.label.clone()
+    };
     let mut kept: Vec<Kept> = Vec::new();
     let mut next = 0u64;
-    while (kept.len() as u64) < wanted && next < max_attempts {
-        // Enough attempts to finish if most are acceptable, at least one per thread.
-        let missing = wanted - kept.len() as u64;
-        let batch = missing
-            .max(rayon::current_num_threads() as u64)
-            .min(max_attempts - next);
-        let indices: Vec<u64> = (next..next + batch).collect();
-        next += batch;
-        let trace_budget = match config.trace {
-            TraceMode::None => 0,
-            TraceMode::First(n) => n.saturating_sub(kept.len() as u64),
-            TraceMode::All => u64::MAX,
+    let chunk = (64 * rayon::current_num_threads() as u64 * shards).max(1);
+    while (kept.len() as u64) < target && next < max_attempts {
+        let end = if discards {
+            // Enough attempts to finish if most are acceptable.
+            let missing = (target - kept.len() as u64) * shards;
+            (next + missing.max(rayon::current_num_threads() as u64 * shards).min(chunk)).min(max_attempts)
+        } else {
+            (next + chunk).min(max_attempts)
         };
+        let indices: Vec<u64> = (next..end).filter(|k| k % shards == shard).collect();
+        next = end;
+        // Trace every attempt of a chunk while fewer than the limit are kept.
+        let trace = (kept.len() as u64) < trace_limit;
         let results: Vec<Result<Option<Kept>, BatteryError>> = indices
             .par_iter()
-            .filter(|k| **k % shards == shard)
             .map_init(
                 || (make_agent(), EchoVr::new(spec, bank.clone())),
                 |(agent, world), &k| {
                     let agent = agent.as_mut().map_err(|e| BatteryError::Assembly(e.clone()))?;
-                    let seed = root.index(k);
-                    // Trace attempts whose position could be among the first traced ones.
-                    let trace = (k - indices[0]) < trace_budget;
-                    run_one(spec, agent, world, k, seed, trace, config.trace_percepts)
+                    run_one(
+                        spec,
+                        &label,
+                        agent,
+                        world,
+                        k,
+                        root.index(k),
+                        trace,
+                        config.trace_percepts,
+                    )
                 },
             )
             .collect();
         for r in results {
             if let Some(done) = r? {
-                if (kept.len() as u64) < wanted {
+                if (kept.len() as u64) < target {
                     kept.push(done);
                 }
             }
         }
+        progress(kept.len() as u64);
     }
-    if (kept.len() as u64) < wanted && shards == 1 {
+    if (kept.len() as u64) < target && discards {
         return Err(BatteryError::TooFewAcceptable {
             kept: kept.len() as u64,
-            wanted,
+            wanted: target,
             attempts: next,
         });
     }
+    // Report the attempts needed (up to the last kept one), not how many ran ahead in the
+    // last parallel chunk: the former does not depend on the number of threads.
+    let needed = kept
+        .last()
+        .map_or(next, |(e, _)| if discards { e.index + 1 } else { next });
     let mut traces = Vec::new();
-    let mut traced = 0u64;
-    let limit = match config.trace {
-        TraceMode::None => 0,
-        TraceMode::First(n) => n,
-        TraceMode::All => u64::MAX,
-    };
     let mut episodes = Vec::with_capacity(kept.len());
-    for (result, trace) in kept {
-        if traced < limit && !trace.is_empty() {
+    for (i, (result, trace)) in kept.into_iter().enumerate() {
+        if (i as u64) < trace_limit {
             traces.extend_from_slice(&trace);
-            traced += 1;
         }
         episodes.push(result);
     }
     Ok(BatteryReport {
         experiment: spec.name.clone(),
-        attempts: next,
+        attempts: needed,
+        reached: next,
+        shard: (shard, shards),
+        wanted,
         episodes,
         traces,
     })
 }
 
+impl BatteryReport {
+    /// Combine shard reports of one battery into the report a single run gives: every kept
+    /// episode in index order, cut to the first `wanted`. Refuses shards that stopped before
+    /// the cut (they must have run every attempt of theirs up to it).
+    pub fn merge(mut parts: Vec<BatteryReport>) -> Result<BatteryReport, String> {
+        parts.sort_by_key(|p| p.shard.0);
+        let Some(first) = parts.first() else {
+            return Err("no shard to merge".into());
+        };
+        let (experiment, shards, wanted) = (first.experiment.clone(), first.shard.1, first.wanted);
+        for (k, p) in parts.iter().enumerate() {
+            if p.experiment != experiment || p.shard.1 != shards || p.wanted != wanted {
+                return Err(format!(
+                    "shard {}/{} of {} does not belong with shard 0/{shards} of {experiment}",
+                    p.shard.0, p.shard.1, p.experiment
+                ));
+            }
+            if p.shard.0 != k as u64 {
+                return Err(format!("{experiment}: shard {k}/{shards} is missing"));
+            }
+        }
+        if parts.len() as u64 != shards {
+            return Err(format!("{experiment}: {} of {shards} shards", parts.len()));
+        }
+        let mut episodes: Vec<EpisodeResult> = parts.iter().flat_map(|p| p.episodes.iter().cloned()).collect();
+        episodes.sort_by_key(|e| e.index);
+        episodes.truncate(wanted as usize);
+        if (episodes.len() as u64) < wanted {
+            return Err(format!(
+                "{experiment}: the shards kept {} episodes, {wanted} wanted",
+                episodes.len()
+            ));
+        }
+        let cut = episodes.last().map_or(0, |e| e.index);
+        for p in &parts {
+            let covered = p.reached > cut || p.episodes.len() as u64 >= wanted;
+            if !covered {
+                return Err(format!("{experiment}: shard {}/{shards} stopped at attempt {} before the cut at {cut}; run it with more episodes", p.shard.0, p.reached));
+            }
+        }
+        let attempts = cut + 1;
+        let traces = parts.iter().flat_map(|p| p.traces.iter().copied()).collect();
+        Ok(BatteryReport {
+            experiment,
+            attempts,
+            reached: attempts,
+            shard: (0, 1),
+            wanted,
+            episodes,
+            traces,
+        })
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
 fn run_one<X, A>(
     spec: &ExperimentSpec,
+    label: &str,
     agent: &mut Agent<Cochlea, X, A>,
     world: &mut EchoVr,
     index: u64,
@@ -268,9 +390,9 @@ where
     let err = |source| BatteryError::Episode { index, source };
     let summary = if trace {
         let mut sink = (&mut collector, &mut jsonl);
-        run_episode(agent, world, index, seed, max_steps, &spec.name, &mut sink).map_err(err)?
+        run_episode(agent, world, index, seed, max_steps, label, &mut sink).map_err(err)?
     } else {
-        run_episode(agent, world, index, seed, max_steps, &spec.name, &mut collector).map_err(err)?
+        run_episode(agent, world, index, seed, max_steps, label, &mut collector).map_err(err)?
     };
     let info = &summary.last_info;
     let ending = match (&info.event, info.contact_azimuth_deg) {

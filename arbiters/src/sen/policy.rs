@@ -13,6 +13,8 @@ use thiserror::Error;
 
 /// Format tag of version 1.
 pub const FORMAT: &str = "brooks-sen/1";
+/// The one safetensors metadata key; its value is a JSON object of all the fields below.
+pub const METADATA_KEY: &str = "brooks";
 
 #[derive(Debug, Error)]
 pub enum PolicyError {
@@ -138,15 +140,26 @@ pub fn to_bytes(weights: &Weights, meta: &PolicyMeta) -> Result<Vec<u8>, PolicyE
                 .map_err(|e| PolicyError::Container(e.to_string()))
         })
         .collect::<Result<_, _>>()?;
-    safetensors::serialize(views, &Some(metadata.into_iter().collect()))
-        .map_err(|e| PolicyError::Container(e.to_string()))
+    // safetensors keeps user metadata in a HashMap, whose order changes from process to
+    // process; one key holding a sorted JSON object keeps the file's bytes reproducible.
+    let sorted = serde_json::to_string(&metadata).map_err(|e| PolicyError::Container(e.to_string()))?;
+    let outer = std::collections::HashMap::from([(METADATA_KEY.to_string(), sorted)]);
+    safetensors::serialize(views, &Some(outer)).map_err(|e| PolicyError::Container(e.to_string()))
 }
+
+/// A tensor as read: its shape, its bytes (for the hash) and its values.
+type ReadTensor = (Vec<usize>, Vec<u8>, Vec<f32>);
 
 /// Parse and check a policy file's bytes.
 pub fn from_bytes(bytes: &[u8]) -> Result<(Weights, PolicyMeta), PolicyError> {
     let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| PolicyError::Container(e.to_string()))?;
     let file = SafeTensors::deserialize(bytes).map_err(|e| PolicyError::Container(e.to_string()))?;
-    let metadata: BTreeMap<String, String> = header.metadata().clone().unwrap_or_default().into_iter().collect();
+    let outer = header.metadata().clone().unwrap_or_default();
+    let inner = outer.get(METADATA_KEY).ok_or(PolicyError::Missing(METADATA_KEY))?;
+    let metadata: BTreeMap<String, String> = serde_json::from_str(inner).map_err(|e| PolicyError::Metadata {
+        key: METADATA_KEY,
+        reason: e.to_string(),
+    })?;
     let get = |key: &'static str| metadata.get(key).ok_or(PolicyError::Missing(key));
     let parse = |key: &'static str| -> Result<serde_json::Value, PolicyError> {
         serde_json::from_str(get(key)?).map_err(|e| PolicyError::Metadata {
@@ -197,7 +210,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<(Weights, PolicyMeta), PolicyError> {
     };
     let mut tensors: BTreeMap<String, (Vec<usize>, Vec<u8>)> = BTreeMap::new();
     let mut layers = Vec::new();
-    let read = |name: &str, shape: Vec<usize>| -> Result<(Vec<usize>, Vec<u8>, Vec<f32>), PolicyError> {
+    let read = |name: &str, shape: Vec<usize>| -> Result<ReadTensor, PolicyError> {
         let t = file.tensor(name).map_err(|_| PolicyError::Tensor {
             name: name.to_string(),
             expected: shape.clone(),

@@ -294,7 +294,7 @@ where
         self.state.loss_sum += loss as f64;
         self.state.loss_count += 1;
         self.state.gradient_steps += 1;
-        if self.state.gradient_steps % d.target_period == 0 {
+        if self.state.gradient_steps.is_multiple_of(d.target_period) {
             self.backend.update_target(d.target_tau);
         }
     }
@@ -351,7 +351,7 @@ where
             self.state.iteration += 1;
             observer.iteration(self.state.iteration);
             let e = self.spec.evaluation;
-            if self.state.iteration % e.every == 0 {
+            if self.state.iteration.is_multiple_of(e.every) {
                 let average_return = self.evaluate(e.episodes)?;
                 let confirmation = if average_return > e.stop_above {
                     Some(self.evaluate(e.confirm_episodes)?)
@@ -390,7 +390,7 @@ where
                 self.state.loss_count = 0;
                 observer.evaluation(&record);
             }
-            if self.state.iteration % self.spec.checkpoint_every == 0 {
+            if self.state.iteration.is_multiple_of(self.spec.checkpoint_every) {
                 self.save(checkpoints)?;
             }
         }

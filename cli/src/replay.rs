@@ -1,0 +1,117 @@
+//! `brooks replay TRACE.jsonl --episode K`: re-run one recorded episode from its seed and check
+//! that it reproduces the trace exactly, line for line.
+
+use crate::bat::{self, ArbiterSpec, BankSpec, Choice, RunLabel};
+use brooks::trace::{EpisodeHeader, TraceLine};
+use brooks::{run_episode, JsonlTrace, SeedTree};
+use brooks_worlds::echo_vr::EchoVr;
+use std::error::Error;
+use std::path::PathBuf;
+
+#[derive(clap::Args)]
+pub struct ReplayArgs {
+    trace: PathBuf,
+    /// The episode index (as in its `episode` line).
+    #[arg(long)]
+    episode: u64,
+    /// Use this policy instead of the one the trace names.
+    #[arg(long)]
+    policy: Option<PathBuf>,
+}
+
+pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
+    let text = std::fs::read_to_string(&args.trace).map_err(|e| format!("{}: {e}", args.trace.display()))?;
+    // The recorded lines of the episode, from its header to its end.
+    let mut recorded: Vec<&str> = Vec::new();
+    let mut header: Option<EpisodeHeader> = None;
+    for line in text.lines() {
+        match serde_json::from_str::<TraceLine>(line) {
+            Ok(TraceLine::Episode(h)) if header.is_none() && h.episode == args.episode => {
+                header = Some(h);
+                recorded.push(line);
+            }
+            Ok(TraceLine::End(e)) if header.is_some() && e.episode == args.episode => {
+                recorded.push(line);
+                break;
+            }
+            Ok(_) if header.is_some() => recorded.push(line),
+            _ => {}
+        }
+    }
+    let header = header.ok_or_else(|| format!("{}: no episode {}", args.trace.display(), args.episode))?;
+    let label: RunLabel = serde_json::from_str(&header.label).map_err(|e| {
+        format!(
+            "{}: episode {} has no run label brooks can rebuild from ({e})",
+            args.trace.display(),
+            args.episode
+        )
+    })?;
+    let spec = bat::parse_experiment(&label.spec, &format!("{} (from the trace)", label.experiment))?;
+    let bank: BankSpec = label.bank.parse()?;
+    let bank = bank.open(label.bank_seed)?;
+    let choice = if label.arbiter == "sen" {
+        let path = args
+            .policy
+            .clone()
+            .or_else(|| label.policy.clone().map(PathBuf::from))
+            .ok_or("the trace names no policy; pass --policy")?;
+        if args.policy.is_none() && bat::policy_hash(&path) != label.policy_hash {
+            return Err(format!(
+                "{} is not the policy the trace was recorded with (content hash differs)",
+                path.display()
+            )
+            .into());
+        }
+        Choice::Policy(bat::load_sen(&path)?)
+    } else {
+        Choice::Rule(label.arbiter.parse::<ArbiterSpec>()?)
+    };
+    let percepts = recorded.iter().any(|l| l.contains("\"percept\":"));
+    let mut agent = bat::agent(choice.build())?;
+    let mut world = EchoVr::new(&spec, bank);
+    let mut trace = JsonlTrace::new(Vec::new()).with_percepts(percepts);
+    run_episode(
+        &mut agent,
+        &mut world,
+        header.episode,
+        SeedTree::new(header.seed),
+        spec.run.max_steps,
+        &header.label,
+        &mut trace,
+    )?;
+    let replayed = String::from_utf8(trace.into_inner())?;
+    let replayed: Vec<&str> = replayed.lines().collect();
+    for (i, (a, b)) in recorded.iter().zip(&replayed).enumerate() {
+        if a != b {
+            return Err(format!(
+                "episode {}: line {} differs\n  recorded: {}\n  replayed: {}",
+                args.episode,
+                i + 1,
+                truncate(a),
+                truncate(b)
+            )
+            .into());
+        }
+    }
+    if recorded.len() != replayed.len() {
+        return Err(format!(
+            "episode {}: {} lines recorded, {} replayed",
+            args.episode,
+            recorded.len(),
+            replayed.len()
+        )
+        .into());
+    }
+    println!(
+        "episode {} of {} reproduced exactly: {} lines ({} steps)",
+        args.episode,
+        label.experiment,
+        recorded.len(),
+        recorded.len().saturating_sub(3)
+    );
+    Ok(())
+}
+
+fn truncate(s: &str) -> String {
+    s.chars().take(240).collect()
+}

@@ -1,0 +1,164 @@
+//! End-to-end tests of `brooks reproduce`, `merge`, `replay` and `compare` at a tiny scale:
+//! the outputs exist, sharding and the thread count change nothing, traces replay exactly.
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+fn brooks() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_brooks"))
+}
+
+/// A reproduction at 0.4 % of the paper's episode counts with the oracle arbiter (which
+/// needs no trained policy and succeeds often enough for the heat map's successes-only rule).
+fn reproduce(out: &Path, extra: &[&str], threads: &str) -> Value {
+    let mut cmd = brooks();
+    cmd.env("RAYON_NUM_THREADS", threads).args([
+        "reproduce",
+        "--out",
+        out.to_str().unwrap(),
+        "--episodes-scale",
+        "0.004",
+        "--arbiter",
+        "oracle",
+        "--only",
+        "box-maze,trap-box,actuator-noise,heat-map",
+        "--quiet",
+        "--json",
+    ]);
+    cmd.args(extra);
+    let result = cmd.output().unwrap();
+    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    let text = String::from_utf8_lossy(&result.stdout);
+    serde_json::from_str(text.lines().last().unwrap_or("null")).unwrap_or(Value::Null)
+}
+
+/// results.json without its wall times.
+fn results(dir: &Path) -> Value {
+    let mut v: Value = serde_json::from_slice(&std::fs::read(dir.join("results.json")).unwrap()).unwrap();
+    v["seconds"] = Value::Null;
+    if let Some(b) = v["batteries"].as_object_mut() {
+        for battery in b.values_mut() {
+            battery["seconds"] = Value::Null;
+            battery["episodes_per_s"] = Value::Null;
+        }
+    }
+    v
+}
+
+#[test]
+fn reproduce_writes_results_figures_and_traces_and_shards_merge_to_the_same_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    let summary = reproduce(&whole, &[], "2");
+    for name in ["box-maze", "trap-box", "actuator-noise", "heat-map"] {
+        let rates = &summary["batteries"][name]["rates"];
+        for key in [
+            "success",
+            "relaxed_success",
+            "collision",
+            "collision_accidental",
+            "collision_intentional",
+            "miss",
+            "bail",
+            "wrong_way",
+        ] {
+            assert!(rates[key].is_number(), "{name}: {key} missing in {rates}");
+        }
+        assert!(whole.join(format!("traces/{name}.jsonl")).is_file());
+        for ext in ["png", "svg"] {
+            assert!(whole.join(format!("figures/outcomes-{name}.{ext}")).is_file());
+        }
+    }
+    assert!(summary["batteries"]["box-maze"]["paper"]["success"].as_f64() == Some(0.946));
+    assert!(
+        summary["approach_first_100"].is_number()
+            && summary["approach_last_20"].is_number()
+            && summary["seconds"].is_number()
+    );
+    for f in [
+        "heat-map-approach.png",
+        "heat-map-confident.svg",
+        "episode-box-maze.png",
+        "episode-box-maze.svg",
+    ] {
+        assert!(whole.join("figures").join(f).is_file(), "{f} missing");
+    }
+    let md = std::fs::read_to_string(whole.join("results.md")).unwrap();
+    assert!(md.contains("| success |") && md.contains("paper"));
+
+    // The thread count changes nothing.
+    let single = tmp.path().join("single-thread");
+    reproduce(&single, &[], "1");
+    assert_eq!(results(&single), results(&whole));
+
+    // Two shards, merged, give the single run's results.
+    let (a, b) = (tmp.path().join("shard0"), tmp.path().join("shard1"));
+    reproduce(&a, &["--shard", "0/2"], "2");
+    reproduce(&b, &["--shard", "1/2"], "2");
+    assert!(a.join("partial-0-of-2.json").is_file());
+    let merged = tmp.path().join("merged");
+    let out = brooks()
+        .args([
+            "merge",
+            a.to_str().unwrap(),
+            b.to_str().unwrap(),
+            "--out",
+            merged.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(results(&merged), results(&whole));
+    // A missing shard is refused.
+    let out = brooks()
+        .args([
+            "merge",
+            a.to_str().unwrap(),
+            "--out",
+            tmp.path().join("m2").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+
+    // Every traced episode replays exactly.
+    let trace = whole.join("traces/box-maze.jsonl");
+    let out = brooks()
+        .args(["replay", trace.to_str().unwrap(), "--episode", "0"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("reproduced exactly"));
+    // A tampered trace does not.
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let tampered = tmp.path().join("tampered.jsonl");
+    std::fs::write(&tampered, text.replacen("\"reward\":0.0", "\"reward\":0.5", 1)).unwrap();
+    let out = brooks()
+        .args(["replay", tampered.to_str().unwrap(), "--episode", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+}
+
+#[test]
+fn compare_runs_the_same_episodes_under_each_arbiter() {
+    let spec = Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/box-maze.toml");
+    let out = brooks()
+        .args([
+            "compare",
+            spec.to_str().unwrap(),
+            "--arbiters",
+            "rule,oracle,fixed:avoid",
+            "--episodes",
+            "3",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("| oracle |") && text.contains("| fixed:avoid |"));
+    let json: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    assert_eq!(json["arbiters"]["fixed:avoid"]["success"], 0.0);
+}
