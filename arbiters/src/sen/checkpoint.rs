@@ -38,6 +38,10 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
 pub struct EpisodeProgress {
     /// Index of the episode (its seed is the run's `train`/index child).
     pub episode: u64,
+    /// The curriculum phase at the reset (the start pose and task come from it). Absent in
+    /// older checkpoints, where the phase of the first step stands in.
+    #[serde(default)]
+    pub reset_phase: Option<u8>,
     /// Every step since the reset: (action, curriculum phase at that step).
     pub steps: Vec<(u8, u8)>,
 }

@@ -159,6 +159,9 @@ where
         t.state = state;
         // Rebuild the episode under way by re-stepping it from its seed.
         if let Some(progress) = t.state.current.clone() {
+            // The reset must see the task it saw then (start pose, food placement).
+            let reset_phase = progress.reset_phase.or(progress.steps.first().map(|s| s.1));
+            t.enter_phase(reset_phase.map_or_else(|| t.spec.phase_of(t.state.iteration), usize::from));
             t.reset_env(progress.episode)?;
             for &(action, phase) in &progress.steps {
                 t.enter_phase(phase as usize);
@@ -205,8 +208,10 @@ where
         let seed = self.root.child("train").index(episode).value();
         let (observation, _) = self.env.reset(seed)?;
         observation.write_features(&mut self.observation);
+        let reset_phase = Some(self.phase.min(255) as u8);
         self.state.current = Some(EpisodeProgress {
             episode,
+            reset_phase,
             steps: Vec::new(),
         });
         Ok(())
@@ -414,6 +419,8 @@ mod tests {
         steps: u32,
         obs: ChainObs,
         over: bool,
+        /// The start cell of the current phase (phase k starts at cell k).
+        start: usize,
     }
 
     #[derive(Clone, Default, PartialEq, Debug)]
@@ -440,7 +447,7 @@ mod tests {
         type Action = usize;
         type Info = ();
         fn reset(&mut self, _seed: u64) -> Result<(&ChainObs, ()), EnvError> {
-            (self.cell, self.steps, self.over) = (0, 0, false);
+            (self.cell, self.steps, self.over) = (self.start, 0, false);
             self.observe();
             Ok((&self.obs, ()))
         }
@@ -472,7 +479,9 @@ mod tests {
     }
 
     impl Curriculum for Chain {
-        fn set_phase(&mut self, _phase: usize) {}
+        fn set_phase(&mut self, phase: usize) {
+            self.start = phase.min(4);
+        }
     }
 
     fn spec(exploration: f64) -> TrainingSpec {
@@ -679,6 +688,59 @@ mod tests {
             straight.backend().weights(Net::Target)
         );
         assert_eq!(resumed.replay(), straight.replay());
+        // With a curriculum whose phases change the start, a resume mid-episode re-runs the
+        // episode under the phase it was reset in.
+        let mut phased = spec.clone();
+        phased.phases = vec![
+            Phase {
+                name: "a".into(),
+                experiment: "-".into(),
+                iterations: Some(5_000),
+            },
+            Phase {
+                name: "b".into(),
+                experiment: "-".into(),
+                iterations: None,
+            },
+        ];
+        let run = |until: &[u64]| {
+            let dir = tempfile::tempdir().unwrap();
+            let mut weights = None;
+            for (i, u) in until.iter().enumerate() {
+                let backend = NativeBackend::new(
+                    Weights::initial(&phased.architecture, SeedTree::new(8)),
+                    phased.dqn.adam,
+                );
+                let mut t = if i == 0 {
+                    Trainer::new(
+                        phased.clone(),
+                        "phased".into(),
+                        8,
+                        Chain::default(),
+                        Chain::default(),
+                        backend,
+                    )
+                } else {
+                    Trainer::resume(
+                        phased.clone(),
+                        "phased".into(),
+                        dir.path(),
+                        Chain::default(),
+                        Chain::default(),
+                        backend,
+                    )
+                    .unwrap()
+                };
+                t.run(*u, dir.path(), &mut ()).unwrap();
+                weights = Some(t.backend().weights(Net::Online));
+            }
+            weights
+        };
+        assert_eq!(
+            run(&[5_020]),
+            run(&[5_008, 5_020]),
+            "resume in the second phase, mid-episode"
+        );
         // A different spec is refused.
         let backend = NativeBackend::new(Weights::initial(&spec.architecture, SeedTree::new(7)), spec.dqn.adam);
         assert!(Trainer::resume(
