@@ -118,7 +118,6 @@ impl Curriculum for CurriculumEnv {
 struct Progress {
     bar: Option<ProgressBar>,
     metrics: std::fs::File,
-    last_return: Option<f64>,
     evaluations: Vec<Evaluation>,
 }
 
@@ -132,7 +131,6 @@ impl Observer for Progress {
     }
 
     fn evaluation(&mut self, e: &Evaluation) {
-        self.last_return = Some(e.average_return);
         if let Ok(line) = serde_json::to_string(e) {
             let _ = writeln!(self.metrics, "{line}");
             let _ = self.metrics.flush();
@@ -203,7 +201,6 @@ pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
     let mut progress = Progress {
         bar,
         metrics,
-        last_return: None,
         evaluations: Vec::new(),
     };
     trainer.run(until, &checkpoints, &mut progress)?;
@@ -216,16 +213,15 @@ pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
     }
     // The last evaluation of the run: this session's, or (a resume that ran no evaluation)
     // the log's.
-    let logged = || -> Option<f64> {
+    let logged = || -> Option<Evaluation> {
         let text = std::fs::read_to_string(args.out.join("metrics.jsonl")).ok()?;
-        let last: serde_json::Value = serde_json::from_str(text.lines().last()?).ok()?;
-        last["average_return"].as_f64()
+        serde_json::from_str(text.lines().last()?).ok()
     };
-    if let Some(r) = progress.last_return.or_else(logged) {
-        notes.insert("last_average_return".to_string(), format!("{r:.2}"));
-    }
-    if let Some(c) = progress.evaluations.last().and_then(|e| e.confirmation) {
-        notes.insert("confirmation_average_return".to_string(), format!("{c:.2}"));
+    if let Some(last) = progress.evaluations.last().cloned().or_else(logged) {
+        notes.insert("last_average_return".to_string(), format!("{:.2}", last.average_return));
+        if let Some(c) = last.confirmation {
+            notes.insert("confirmation_average_return".to_string(), format!("{c:.2}"));
+        }
     }
     notes.insert("bank".to_string(), args.bank.to_string());
     let meta = PolicyMeta {

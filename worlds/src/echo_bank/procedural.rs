@@ -92,6 +92,16 @@ impl FloorPath {
 }
 
 /// Gains of the emitter beam and the two ears, in dB, as functions of azimuth.
+///
+/// The measured echoes are at 0° only, so the directivity is not calibrated on them. Bat-like
+/// pinnae at 40 kHz are strongly directional, and the authors' later model (W
+/// `Sensors/BatEcho`) lets each ear's gain fall to −35 dB within the field of view. Each ear
+/// here loses `ear_loss_db`·((az − axis)/45°)² relative to straight ahead, floored at
+/// `floor_db`: with 15 dB and axes at ±30°, the interaural level difference grows by about
+/// 0.9 dB per degree (≈ 18 dB at 20°). With the approach loop's faithful turn law (2 °/step
+/// per dB of the compressed IID) this steers onto a pole before contact; the 5 dB tried
+/// first left the bat passing poles at 50–85° (REFERENCE_MODEL Q12; see the closing notes of
+/// the SEN issue).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Directivity {
@@ -101,6 +111,8 @@ pub struct Directivity {
     pub ear_loss_db: f64,
     /// The emitter's loss at ±45°, dB.
     pub emitter_loss_db: f64,
+    /// No ear's gain falls below this, dB (W's −35 dB).
+    pub floor_db: f64,
     /// Distance between the ears, m.
     pub ear_spacing_m: f64,
 }
@@ -114,7 +126,8 @@ impl Directivity {
             -self.ear_axis_deg
         };
         let q = |a: f64| (a / 45.0).powi(2);
-        -self.emitter_loss_db * q(azimuth_deg) - self.ear_loss_db * (q(azimuth_deg - axis) - q(axis))
+        let ear = (-self.ear_loss_db * (q(azimuth_deg - axis) - q(axis))).max(self.floor_db);
+        -self.emitter_loss_db * q(azimuth_deg) + ear
     }
 
     /// The same as a linear amplitude factor.
@@ -243,7 +256,7 @@ impl Default for ProceduralConfig {
                 leaves: 60,
                 amplitude: 8.0,
                 spreading_exponent: 2.0,
-                front_m: -0.17,
+                front_m: -0.19,
                 depth_m: 0.15,
                 half_width_m: 0.25,
             },
@@ -255,8 +268,9 @@ impl Default for ProceduralConfig {
             },
             directivity: Directivity {
                 ear_axis_deg: 30.0,
-                ear_loss_db: 5.0,
+                ear_loss_db: 15.0,
                 emitter_loss_db: 6.0,
+                floor_db: -35.0,
                 ear_spacing_m: 0.02,
             },
             noise: NoiseModel {
