@@ -8,22 +8,49 @@
 //! resuming re-steps a fresh environment through them. The environment contract (equal seeds
 //! and actions give bit-identical steps, `testkit::check_env`) makes that exact.
 
-use super::network::{OptimizerState, Weights};
+use super::network::{Architecture, OptimizerState, Weights};
 use super::replay::Replay;
 use brooks::Rng;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// Why a checkpoint could not be written, read or resumed. A checkpoint folder is outside
+/// input (a user may point `--resume` at anything), so every inconsistency is an error here,
+/// before any of it reaches the networks or the replay buffer.
+#[derive(Debug, Error)]
+pub enum CheckpointError {
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: {source}", path.display())]
+    State {
+        path: PathBuf,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("{}: not a replay buffer written by Brooks (truncated or altered)", path.display())]
+    Replay { path: PathBuf },
+    #[error("{}: {reason}", path.display())]
+    Inconsistent { path: PathBuf, reason: String },
+}
 
 /// Write `bytes` to `path` atomically.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), String> {
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CheckpointError> {
     let tmp = path.with_extension("tmp");
-    let fail = |what: &str, e: std::io::Error| format!("{what} {}: {e}", tmp.display());
-    let mut f = std::fs::File::create(&tmp).map_err(|e| fail("cannot create", e))?;
-    f.write_all(bytes).map_err(|e| fail("cannot write", e))?;
-    f.sync_all().map_err(|e| fail("cannot sync", e))?;
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| CheckpointError::Io { path, source }
+    };
+    let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
+    f.write_all(bytes).map_err(io(&tmp))?;
+    f.sync_all().map_err(io(&tmp))?;
     drop(f);
-    std::fs::rename(&tmp, path).map_err(|e| format!("cannot rename {} to {}: {e}", tmp.display(), path.display()))?;
+    std::fs::rename(&tmp, path).map_err(io(path))?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         // Make the rename durable; some filesystems refuse to sync a folder, which is harmless.
         if let Ok(d) = std::fs::File::open(dir) {
@@ -73,21 +100,95 @@ pub struct TrainerState {
 }
 
 /// Write a checkpoint into `dir` (created if needed).
-pub fn save(dir: &Path, state: &TrainerState, replay: &Replay) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+pub fn save(dir: &Path, state: &TrainerState, replay: &Replay) -> Result<(), CheckpointError> {
+    std::fs::create_dir_all(dir).map_err(|source| CheckpointError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
     write_atomically(&dir.join("replay.bin"), &replay.encode())?;
-    let json = serde_json::to_vec(state).map_err(|e| format!("cannot encode the trainer state: {e}"))?;
-    write_atomically(&dir.join("state.json"), &json)
+    let path = dir.join("state.json");
+    let json = serde_json::to_vec(state).map_err(|source| CheckpointError::State {
+        path: path.clone(),
+        source,
+    })?;
+    write_atomically(&path, &json)
 }
 
-/// Read a checkpoint from `dir`.
-pub fn load(dir: &Path) -> Result<(TrainerState, Replay), String> {
+/// Read a checkpoint from `dir` (its files must decode; [`check`] says whether it fits a run).
+pub fn load(dir: &Path) -> Result<(TrainerState, Replay), CheckpointError> {
+    let read = |path: PathBuf| std::fs::read(&path).map_err(|source| CheckpointError::Io { path, source });
     let state_path = dir.join("state.json");
-    let bytes = std::fs::read(&state_path).map_err(|e| format!("{}: {e}", state_path.display()))?;
-    let state: TrainerState = serde_json::from_slice(&bytes).map_err(|e| format!("{}: {e}", state_path.display()))?;
+    let bytes = read(state_path.clone())?;
+    let state: TrainerState = serde_json::from_slice(&bytes).map_err(|source| CheckpointError::State {
+        path: state_path,
+        source,
+    })?;
     let replay_path = dir.join("replay.bin");
-    let bytes = std::fs::read(&replay_path).map_err(|e| format!("{}: {e}", replay_path.display()))?;
-    let replay = Replay::decode(&bytes)
-        .ok_or_else(|| format!("{}: not a replay buffer written by Brooks", replay_path.display()))?;
+    let replay = Replay::decode(&read(replay_path.clone())?).ok_or(CheckpointError::Replay { path: replay_path })?;
     Ok((state, replay))
+}
+
+/// What a run expects of a checkpoint it resumes.
+#[derive(Clone, Copy, Debug)]
+pub struct Expected<'a> {
+    pub architecture: &'a Architecture,
+    pub replay_capacity: usize,
+    /// Phases of the curriculum.
+    pub phases: usize,
+}
+
+/// Refuse a checkpoint that decodes but does not fit the run: networks of another shape,
+/// Adam moments of another length, a replay buffer of another width or capacity, an episode
+/// under way with an action or a phase the run does not have.
+pub fn check(dir: &Path, state: &TrainerState, replay: &Replay, expected: Expected<'_>) -> Result<(), CheckpointError> {
+    let fail = |reason: String| {
+        Err(CheckpointError::Inconsistent {
+            path: dir.join("state.json"),
+            reason,
+        })
+    };
+    for (name, w) in [("online", &state.online), ("target", &state.target)] {
+        if &w.architecture != expected.architecture || !w.is_consistent() {
+            return fail(format!(
+                "the {name} network's layers are not the spec's {:?}",
+                expected.architecture.sizes()
+            ));
+        }
+    }
+    let parameters = expected.architecture.parameter_count();
+    if state.optimizer.m.len() != parameters || state.optimizer.v.len() != parameters {
+        return fail(format!(
+            "Adam's moments have {} and {} values for {parameters} parameters",
+            state.optimizer.m.len(),
+            state.optimizer.v.len()
+        ));
+    }
+    if replay.width() != expected.architecture.inputs || replay.capacity() != expected.replay_capacity {
+        return Err(CheckpointError::Inconsistent {
+            path: dir.join("replay.bin"),
+            reason: format!(
+                "a buffer of {} transitions of {} values, the spec asks {} of {}",
+                replay.capacity(),
+                replay.width(),
+                expected.replay_capacity,
+                expected.architecture.inputs
+            ),
+        });
+    }
+    if let Some(progress) = &state.current {
+        let actions = expected.architecture.actions;
+        let phases = expected.phases;
+        let bad_phase = |p: u8| usize::from(p) >= phases;
+        if progress.reset_phase.is_some_and(bad_phase)
+            || progress
+                .steps
+                .iter()
+                .any(|&(a, p)| usize::from(a) >= actions || bad_phase(p))
+        {
+            return fail(format!(
+                "the episode under way has an action ≥ {actions} or a phase ≥ {phases}"
+            ));
+        }
+    }
+    Ok(())
 }

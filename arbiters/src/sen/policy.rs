@@ -256,9 +256,9 @@ pub fn from_bytes(bytes: &[u8]) -> Result<(Weights, PolicyMeta), PolicyError> {
 /// Write a policy file atomically (temporary file, fsync, rename).
 pub fn save(path: &Path, weights: &Weights, meta: &PolicyMeta) -> Result<(), PolicyError> {
     let bytes = to_bytes(weights, meta)?;
-    crate::sen::checkpoint::write_atomically(path, &bytes).map_err(|reason| PolicyError::Io {
+    crate::sen::checkpoint::write_atomically(path, &bytes).map_err(|e| PolicyError::Io {
         path: path.display().to_string(),
-        reason,
+        reason: e.to_string(),
     })
 }
 

@@ -56,6 +56,16 @@ impl Replay {
         self.capacity + 1
     }
 
+    /// Transitions kept at most.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Values per observation.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
     /// Slots in use.
     pub fn len(&self) -> usize {
         self.valid.len()

@@ -24,7 +24,7 @@ pub enum TrainError {
     #[error(transparent)]
     Env(#[from] EnvError),
     #[error("checkpoint: {0}")]
-    Checkpoint(String),
+    Checkpoint(#[from] checkpoint::CheckpointError),
     #[error("{0}")]
     Resume(String),
 }
@@ -145,13 +145,19 @@ where
         eval_env: E,
         mut backend: B,
     ) -> Result<Self, TrainError> {
-        let (state, replay) = checkpoint::load(dir).map_err(TrainError::Checkpoint)?;
+        let (state, replay) = checkpoint::load(dir)?;
         if state.spec != spec_text {
             return Err(TrainError::Resume(format!(
                 "{} was written with another training spec",
                 dir.display()
             )));
         }
+        let expected = checkpoint::Expected {
+            architecture: backend.architecture(),
+            replay_capacity: spec.dqn.replay_capacity.max(1),
+            phases: spec.phases.len(),
+        };
+        checkpoint::check(dir, &state, &replay, expected)?;
         backend.set_weights(&state.online, &state.target);
         backend.set_optimizer_state(state.optimizer.clone());
         let mut t = Self::new(spec, spec_text, state.seed, env, eval_env, backend);
@@ -332,7 +338,7 @@ where
         self.state.optimizer = self.backend.optimizer_state();
         let mut state = self.state.clone();
         state.seconds = self.seconds();
-        checkpoint::save(dir, &state, &self.replay).map_err(TrainError::Checkpoint)
+        Ok(checkpoint::save(dir, &state, &self.replay)?)
     }
 
     /// Train until iteration `until` (a total over all sessions), the early stop, or the
@@ -655,6 +661,61 @@ mod tests {
 
     fn spec_greedy() -> TrainingSpec {
         spec(0.0)
+    }
+
+    #[test]
+    fn a_checkpoint_that_does_not_fit_the_run_is_refused_not_resumed() {
+        let spec = spec(0.5);
+        let dir = tempfile::tempdir().unwrap();
+        trainer(&spec, 9).run(1_000, dir.path(), &mut ()).unwrap();
+        let resume = |dir: &Path| {
+            let backend = NativeBackend::new(Weights::initial(&spec.architecture, SeedTree::new(9)), spec.dqn.adam);
+            Trainer::resume(
+                spec.clone(),
+                "chain".into(),
+                dir,
+                Chain::default(),
+                Chain::default(),
+                backend,
+            )
+            .map(|_| ())
+        };
+        assert!(resume(dir.path()).is_ok());
+        let (state, replay) = checkpoint::load(dir.path()).unwrap();
+        let tampered = |edit: &dyn Fn(&mut TrainerState, &mut Replay)| {
+            let d = tempfile::tempdir().unwrap();
+            let (mut s, mut r) = (state.clone(), replay.clone());
+            edit(&mut s, &mut r);
+            checkpoint::save(d.path(), &s, &r).unwrap();
+            let err = resume(d.path()).err().map(|e| e.to_string());
+            assert!(matches!(&err, Some(m) if m.contains("checkpoint")), "{err:?}");
+        };
+        tampered(&|s, _| {
+            s.online.layers[0].w.pop();
+        });
+        tampered(&|s, _| s.target.layers.truncate(1));
+        tampered(&|s, _| s.optimizer.m.truncate(3));
+        tampered(&|_, r| *r = Replay::new(5000, 7));
+        tampered(&|_, r| *r = Replay::new(10, 6));
+        tampered(&|s, _| {
+            s.current = Some(EpisodeProgress {
+                episode: 0,
+                reset_phase: Some(0),
+                steps: vec![(2, 0)],
+            })
+        });
+        tampered(&|s, _| {
+            s.current = Some(EpisodeProgress {
+                episode: 0,
+                reset_phase: Some(1),
+                steps: vec![],
+            })
+        });
+        // Files that do not decode.
+        std::fs::write(dir.path().join("replay.bin"), b"not a buffer").unwrap();
+        assert!(resume(dir.path()).unwrap_err().to_string().contains("replay.bin"));
+        std::fs::write(dir.path().join("state.json"), b"{").unwrap();
+        assert!(resume(dir.path()).unwrap_err().to_string().contains("state.json"));
     }
 
     #[test]
