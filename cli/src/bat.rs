@@ -290,11 +290,11 @@ impl RunLabel {
     }
 }
 
-/// The content hash a policy file declares (checked when it is loaded).
+/// The content hash of a policy file, `None` when the file cannot be read or is not a valid
+/// policy (the run that loads it reports why).
 pub fn policy_hash(path: &Path) -> Option<String> {
     let bytes = std::fs::read(path).ok()?;
-    let (_, header) = safetensors::SafeTensors::read_metadata(&bytes).ok()?;
-    header.metadata().as_ref()?.get("content_hash").cloned()
+    brooks_arbiters::sen::policy::checked_hash(&bytes).ok()
 }
 
 /// The SEN's training environment for an experiment.

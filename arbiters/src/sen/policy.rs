@@ -253,6 +253,26 @@ pub fn from_bytes(bytes: &[u8]) -> Result<(Weights, PolicyMeta), PolicyError> {
     Ok((Weights { architecture, layers }, meta))
 }
 
+/// The content hash of a policy file's bytes, once the whole file has been checked: what
+/// results and shards name a policy by.
+pub fn checked_hash(bytes: &[u8]) -> Result<String, PolicyError> {
+    from_bytes(bytes)?;
+    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| PolicyError::Container(e.to_string()))?;
+    let inner = header
+        .metadata()
+        .as_ref()
+        .and_then(|m| m.get(METADATA_KEY))
+        .ok_or(PolicyError::Missing(METADATA_KEY))?;
+    let metadata: BTreeMap<String, String> = serde_json::from_str(inner).map_err(|e| PolicyError::Metadata {
+        key: METADATA_KEY,
+        reason: e.to_string(),
+    })?;
+    metadata
+        .get("content_hash")
+        .cloned()
+        .ok_or(PolicyError::Missing("content_hash"))
+}
+
 /// Write a policy file atomically (temporary file, fsync, rename).
 pub fn save(path: &Path, weights: &Weights, meta: &PolicyMeta) -> Result<(), PolicyError> {
     let bytes = to_bytes(weights, meta)?;
@@ -296,7 +316,12 @@ mod tests {
         let (w, m) = sample();
         let bytes = to_bytes(&w, &m).unwrap();
         let (w2, m2) = from_bytes(&bytes).unwrap();
-        assert_eq!((w, m), (w2, m2));
+        assert_eq!((&w, &m), (&w2, &m2));
+        let hash = checked_hash(&bytes).unwrap();
+        assert!(hash.starts_with("sha256:") && hash.len() == 71, "{hash}");
+        let mut w3 = w2.clone();
+        w3.layers[0].b[0] += 1.0;
+        assert_ne!(checked_hash(&to_bytes(&w3, &m2).unwrap()).unwrap(), hash);
     }
 
     #[test]
