@@ -141,43 +141,43 @@ pub struct Expected<'a> {
 /// Adam moments of another length, a replay buffer of another width or capacity, an episode
 /// under way with an action or a phase the run does not have.
 pub fn check(dir: &Path, state: &TrainerState, replay: &Replay, expected: Expected<'_>) -> Result<(), CheckpointError> {
-    let fail = |reason: String| {
+    let fail = |file: &str, reason: String| {
         Err(CheckpointError::Inconsistent {
-            path: dir.join("state.json"),
+            path: dir.join(file),
             reason,
         })
     };
+    let architecture = expected.architecture;
     for (name, w) in [("online", &state.online), ("target", &state.target)] {
-        if &w.architecture != expected.architecture || !w.is_consistent() {
-            return fail(format!(
-                "the {name} network's layers are not the spec's {:?}",
-                expected.architecture.sizes()
-            ));
+        if &w.architecture != architecture || !w.is_consistent() {
+            let sizes = architecture.sizes();
+            return fail(
+                "state.json",
+                format!("the {name} network's layers are not the spec's {sizes:?}"),
+            );
         }
     }
-    let parameters = expected.architecture.parameter_count();
-    if state.optimizer.m.len() != parameters || state.optimizer.v.len() != parameters {
-        return fail(format!(
-            "Adam's moments have {} and {} values for {parameters} parameters",
-            state.optimizer.m.len(),
-            state.optimizer.v.len()
-        ));
+    let (parameters, m, v) = (
+        architecture.parameter_count(),
+        state.optimizer.m.len(),
+        state.optimizer.v.len(),
+    );
+    if m != parameters || v != parameters {
+        return fail(
+            "state.json",
+            format!("Adam's moments have {m} and {v} values for {parameters} parameters"),
+        );
     }
-    if replay.width() != expected.architecture.inputs || replay.capacity() != expected.replay_capacity {
-        return Err(CheckpointError::Inconsistent {
-            path: dir.join("replay.bin"),
-            reason: format!(
-                "a buffer of {} transitions of {} values, the spec asks {} of {}",
-                replay.capacity(),
-                replay.width(),
-                expected.replay_capacity,
-                expected.architecture.inputs
-            ),
-        });
+    let (capacity, width) = (replay.capacity(), replay.width());
+    if width != architecture.inputs || capacity != expected.replay_capacity {
+        let (wanted_capacity, wanted_width) = (expected.replay_capacity, architecture.inputs);
+        return fail(
+            "replay.bin",
+            format!("a buffer of {capacity} transitions of {width} values, the spec asks {wanted_capacity} of {wanted_width}"),
+        );
     }
     if let Some(progress) = &state.current {
-        let actions = expected.architecture.actions;
-        let phases = expected.phases;
+        let (actions, phases) = (architecture.actions, expected.phases);
         let bad_phase = |p: u8| usize::from(p) >= phases;
         if progress.reset_phase.is_some_and(bad_phase)
             || progress
@@ -185,9 +185,10 @@ pub fn check(dir: &Path, state: &TrainerState, replay: &Replay, expected: Expect
                 .iter()
                 .any(|&(a, p)| usize::from(a) >= actions || bad_phase(p))
         {
-            return fail(format!(
-                "the episode under way has an action ≥ {actions} or a phase ≥ {phases}"
-            ));
+            return fail(
+                "state.json",
+                format!("the episode under way has an action ≥ {actions} or a phase ≥ {phases}"),
+            );
         }
     }
     Ok(())

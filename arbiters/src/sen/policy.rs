@@ -152,6 +152,17 @@ type ReadTensor = (Vec<usize>, Vec<u8>, Vec<f32>);
 
 /// Parse and check a policy file's bytes.
 pub fn from_bytes(bytes: &[u8]) -> Result<(Weights, PolicyMeta), PolicyError> {
+    checked(bytes).map(|(weights, meta, _)| (weights, meta))
+}
+
+/// The content hash of a policy file's bytes, once the whole file has been checked: what
+/// results and shards name a policy by.
+pub fn checked_hash(bytes: &[u8]) -> Result<String, PolicyError> {
+    checked(bytes).map(|(_, _, hash)| hash)
+}
+
+/// Parse and check a policy file's bytes; the third value is its verified content hash.
+fn checked(bytes: &[u8]) -> Result<(Weights, PolicyMeta, String), PolicyError> {
     let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| PolicyError::Container(e.to_string()))?;
     let file = SafeTensors::deserialize(bytes).map_err(|e| PolicyError::Container(e.to_string()))?;
     let outer = header.metadata().clone().unwrap_or_default();
@@ -250,27 +261,7 @@ pub fn from_bytes(bytes: &[u8]) -> Result<(Weights, PolicyMeta), PolicyError> {
     if stored != computed {
         return Err(PolicyError::Hash { stored, computed });
     }
-    Ok((Weights { architecture, layers }, meta))
-}
-
-/// The content hash of a policy file's bytes, once the whole file has been checked: what
-/// results and shards name a policy by.
-pub fn checked_hash(bytes: &[u8]) -> Result<String, PolicyError> {
-    from_bytes(bytes)?;
-    let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| PolicyError::Container(e.to_string()))?;
-    let inner = header
-        .metadata()
-        .as_ref()
-        .and_then(|m| m.get(METADATA_KEY))
-        .ok_or(PolicyError::Missing(METADATA_KEY))?;
-    let metadata: BTreeMap<String, String> = serde_json::from_str(inner).map_err(|e| PolicyError::Metadata {
-        key: METADATA_KEY,
-        reason: e.to_string(),
-    })?;
-    metadata
-        .get("content_hash")
-        .cloned()
-        .ok_or(PolicyError::Missing("content_hash"))
+    Ok((Weights { architecture, layers }, meta, stored))
 }
 
 /// Write a policy file atomically (temporary file, fsync, rename).

@@ -682,29 +682,33 @@ mod tests {
         };
         assert!(resume(dir.path()).is_ok());
         let (state, replay) = checkpoint::load(dir.path()).unwrap();
-        let tampered = |edit: &dyn Fn(&mut TrainerState, &mut Replay)| {
+        // Each tampering is refused, naming the file that does not fit.
+        let tampered = |file: &str, edit: &dyn Fn(&mut TrainerState, &mut Replay)| {
             let d = tempfile::tempdir().unwrap();
             let (mut s, mut r) = (state.clone(), replay.clone());
             edit(&mut s, &mut r);
             checkpoint::save(d.path(), &s, &r).unwrap();
             let err = resume(d.path()).err().map(|e| e.to_string());
-            assert!(matches!(&err, Some(m) if m.contains("checkpoint")), "{err:?}");
+            assert!(
+                matches!(&err, Some(m) if m.contains("checkpoint") && m.contains(file)),
+                "{err:?}"
+            );
         };
-        tampered(&|s, _| {
+        tampered("state.json", &|s, _| {
             s.online.layers[0].w.pop();
         });
-        tampered(&|s, _| s.target.layers.truncate(1));
-        tampered(&|s, _| s.optimizer.m.truncate(3));
-        tampered(&|_, r| *r = Replay::new(5000, 7));
-        tampered(&|_, r| *r = Replay::new(10, 6));
-        tampered(&|s, _| {
+        tampered("state.json", &|s, _| s.target.layers.truncate(1));
+        tampered("state.json", &|s, _| s.optimizer.m.truncate(3));
+        tampered("replay.bin", &|_, r| *r = Replay::new(5000, 7));
+        tampered("replay.bin", &|_, r| *r = Replay::new(10, 6));
+        tampered("state.json", &|s, _| {
             s.current = Some(EpisodeProgress {
                 episode: 0,
                 reset_phase: Some(0),
                 steps: vec![(2, 0)],
             })
         });
-        tampered(&|s, _| {
+        tampered("state.json", &|s, _| {
             s.current = Some(EpisodeProgress {
                 episode: 0,
                 reset_phase: Some(1),
