@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Write the `.npy` seeds of the `npy` and `raw_echoes` fuzz targets (standard library only).
 
-No `.npy` is kept in the repository (recordings stay out of it, real or not), so the seeds
-are made here: `.ci/run` calls this before fuzzing; by hand, `python3 fuzz/make_seeds.py`.
+The fuzz corpora keep no `.npy` (the real echoes stay in ../shared/echoes, and a seed is
+cheaper to regenerate than to review), so the seeds are made here: `.ci/run` calls this before fuzzing; by hand, `python3 fuzz/make_seeds.py`.
 Each seed aims at one branch of the reader or the cochlea:
 - npy/empty-0x7000.npy   a valid header with no rows;
 - npy/matrix-2x3.npy     a small matrix with a negative zero and a subnormal;
