@@ -32,6 +32,8 @@ pub enum PolicyError {
         expected: Vec<usize>,
         found: String,
     },
+    #[error("tensor `{name}` holds a non-finite value (NaN or infinite Q-values would follow)")]
+    NonFinite { name: String },
     #[error("content hash mismatch: the file says {stored}, its content gives {computed} (altered file)")]
     Hash { stored: String, computed: String },
 }
@@ -245,6 +247,11 @@ fn checked(bytes: &[u8]) -> Result<(Weights, PolicyMeta, String), PolicyError> {
         let (wn, bn) = tensor_names(l);
         let (ws, wb, w) = read(&wn, vec![inputs, outputs])?;
         let (bs, bb, b) = read(&bn, vec![outputs])?;
+        for (name, values) in [(&wn, &w), (&bn, &b)] {
+            if !values.iter().all(|v| v.is_finite()) {
+                return Err(PolicyError::NonFinite { name: name.clone() });
+            }
+        }
         tensors.insert(wn, (ws, wb));
         tensors.insert(bn, (bs, bb));
         layers.push(Dense { inputs, outputs, w, b });
@@ -313,6 +320,12 @@ mod tests {
         let mut w3 = w2.clone();
         w3.layers[0].b[0] += 1.0;
         assert_ne!(checked_hash(&to_bytes(&w3, &m2).unwrap()).unwrap(), hash);
+        // A non-finite weight is refused even when the hash is consistent with it.
+        w3.layers[1].w[0] = f32::NAN;
+        assert!(matches!(
+            from_bytes(&to_bytes(&w3, &m2).unwrap()),
+            Err(PolicyError::NonFinite { .. })
+        ));
     }
 
     #[test]

@@ -179,7 +179,8 @@ impl Replay {
         out
     }
 
-    /// The inverse of [`Replay::encode`]; `None` for bytes it did not write.
+    /// The inverse of [`Replay::encode`]; `None` for bytes it did not write (including any
+    /// non-finite reward or observation value).
     pub fn decode(bytes: &[u8]) -> Option<Self> {
         let mut at = 0usize;
         let mut take = |n: usize| -> Option<&[u8]> {
@@ -212,13 +213,14 @@ impl Replay {
         }
         for _ in 0..slots {
             let action = take(1)?[0];
-            let reward = f32::from_le_bytes(take(4)?.try_into().ok()?);
+            // Brooks never stores a non-finite value; one here would poison every TD target.
+            let reward = Some(f32::from_le_bytes(take(4)?.try_into().ok()?)).filter(|r| r.is_finite())?;
             let flags = take(1)?[0];
             let mask: [u8; 16] = take(16)?.try_into().ok()?;
             let mut obs = vec![0.0f32; width];
             for (i, v) in obs.iter_mut().enumerate() {
                 if mask[i / 8] & (1 << (i % 8)) != 0 {
-                    *v = f32::from_le_bytes(take(4)?.try_into().ok()?);
+                    *v = Some(f32::from_le_bytes(take(4)?.try_into().ok()?)).filter(|v| v.is_finite())?;
                 }
             }
             replay.observations.extend_from_slice(&obs);
@@ -294,5 +296,15 @@ mod tests {
         let back = Replay::decode(&r.encode()).unwrap();
         assert_eq!(back, r);
         assert!(Replay::decode(&r.encode()[..20]).is_none());
+        // Non-finite values (never stored by a run) are refused, in rewards and observations.
+        for (reward, value) in [(f32::NAN, 1.0), (0.0, f32::INFINITY)] {
+            let mut bad = Replay::new(7, 4);
+            bad.start_episode(&obs(0.0));
+            bad.push_step(0, reward, &obs(value), false, false);
+            assert!(
+                Replay::decode(&bad.encode()).is_none(),
+                "reward {reward}, value {value}"
+            );
+        }
     }
 }
