@@ -150,13 +150,16 @@ fn train(a: &TrainBenchArgs) -> Result<(), Box<dyn Error>> {
     let targets: Vec<f32> = (0..a.batch).map(|_| rng.gen_range(-2.0f32..2.0)).collect();
     let mut q = vec![0.0f32; a.batch * spec.architecture.actions];
     let steps = 200;
-    let started = Instant::now();
-    for _ in 0..steps {
-        backend.q_values(Net::Target, &obs, a.batch, &mut q);
-        backend.train(&obs, &actions, &targets, spec.dqn.loss);
-        backend.update_target(1.0);
-    }
-    let ms_per_gradient_step = 1e3 * started.elapsed().as_secs_f64() / steps as f64;
+    // On a worker of rayon's pool, as the trainer runs (see `Trainer::run`).
+    let ms_per_gradient_step = rayon::scope(|_| {
+        let started = Instant::now();
+        for _ in 0..steps {
+            backend.q_values(Net::Target, &obs, a.batch, &mut q);
+            backend.train(&obs, &actions, &targets, spec.dqn.loss);
+            backend.update_target(1.0);
+        }
+        1e3 * started.elapsed().as_secs_f64() / steps as f64
+    });
     let mut single = [0.0f32; 2];
     let started = Instant::now();
     for i in 0..10_000 {

@@ -2,8 +2,9 @@
 //! sgemm, data-parallel over both cores.
 //!
 //! Why by hand: dfdx 0.13 takes 6.1 ms per batch-1024 gradient step on this machine (one or
-//! two threads alike), above the 4 ms budget of the training loop; this backend takes about
-//! half of that. A batch is always cut into the same two halves, each half's gradient is
+//! two threads alike), above the 4 ms budget of the training loop; this backend takes 2.2 ms
+//! (with the target network's forward pass) when called from a thread of rayon's pool, as
+//! the trainer does. A batch is always cut into the same two halves, each half's gradient is
 //! computed on its own (by whichever thread), and the halves' gradients are added in a fixed
 //! order, so the result does not depend on the number of threads.
 
@@ -351,23 +352,46 @@ impl NativeBackend {
         let c = self.adam;
         let t = self.step as f64;
         let lr_t = (c.learning_rate * (1.0 - c.beta2.powf(t)).sqrt() / (1.0 - c.beta1.powf(t))) as f32;
-        let (b1, b2, eps) = (c.beta1 as f32, c.beta2 as f32, c.epsilon as f32);
+        let rule = AdamRule {
+            lr_t,
+            beta1: c.beta1 as f32,
+            beta2: c.beta2 as f32,
+            epsilon: c.epsilon as f32,
+        };
         let [h0, h1] = &self.halves;
         for (l, layer) in self.online.layers.iter_mut().enumerate() {
-            let nw = layer.w.len();
-            let (m, v) = (&mut self.m[l], &mut self.v[l]);
-            let params = layer.w.iter_mut().chain(layer.b.iter_mut());
-            let grads = h0.grad_w[l]
-                .iter()
-                .zip(&h1.grad_w[l])
-                .chain(h0.grad_b[l].iter().zip(&h1.grad_b[l]));
-            for (k, (p, (g0, g1))) in params.zip(grads).enumerate() {
-                let g = g0 + g1;
-                m[k] = b1 * m[k] + (1.0 - b1) * g;
-                v[k] = b2 * v[k] + (1.0 - b2) * g * g;
-                *p -= lr_t * m[k] / (v[k].sqrt() + eps);
-            }
-            debug_assert_eq!(m.len(), nw + layer.b.len());
+            let (m_w, m_b) = self.m[l].split_at_mut(layer.w.len());
+            let (v_w, v_b) = self.v[l].split_at_mut(layer.w.len());
+            rule.apply(&mut layer.w, &h0.grad_w[l], &h1.grad_w[l], m_w, v_w);
+            rule.apply(&mut layer.b, &h0.grad_b[l], &h1.grad_b[l], m_b, v_b);
+        }
+    }
+}
+
+/// One Adam update (Kingma & Ba, with TF's ε outside the square root and the bias
+/// correction folded into the step size), written as plain loops over equal-length slices
+/// so that they vectorise: as an iterator chain over all parameters it took 0.46 ms per
+/// gradient step, a seventh of a training iteration. The arithmetic of each element is the
+/// same either way, so results are bit-identical.
+#[derive(Clone, Copy, Debug)]
+struct AdamRule {
+    lr_t: f32,
+    beta1: f32,
+    beta2: f32,
+    epsilon: f32,
+}
+
+impl AdamRule {
+    /// Update `params` with the gradient `g0 + g1` (the two half-batches, added in this order).
+    fn apply(self, params: &mut [f32], g0: &[f32], g1: &[f32], m: &mut [f32], v: &mut [f32]) {
+        let n = params.len();
+        let (g0, g1, m, v) = (&g0[..n], &g1[..n], &mut m[..n], &mut v[..n]);
+        let (b1, b2, eps, lr_t) = (self.beta1, self.beta2, self.epsilon, self.lr_t);
+        for k in 0..n {
+            let g = g0[k] + g1[k];
+            m[k] = b1 * m[k] + (1.0 - b1) * g;
+            v[k] = b2 * v[k] + (1.0 - b2) * g * g;
+            params[k] -= lr_t * m[k] / (v[k].sqrt() + eps);
         }
     }
 }

@@ -52,8 +52,9 @@ pub struct Evaluation {
     pub wall_time_s: f64,
 }
 
-/// Hooks for progress display and logs (the trainer itself only uses `tracing`).
-pub trait Observer {
+/// Hooks for progress display and logs (the trainer itself only uses `tracing`). `Send`,
+/// because the training loop runs on a thread of rayon's pool (see [`Trainer::run`]).
+pub trait Observer: Send {
     fn iteration(&mut self, _iteration: u64) {}
     fn evaluation(&mut self, _evaluation: &Evaluation) {}
 }
@@ -91,7 +92,7 @@ fn argmax(q: &[f32]) -> usize {
 
 impl<E, B> Trainer<E, B>
 where
-    E: Curriculum,
+    E: Curriculum + Send,
     E::Observation: Features,
     B: Backend,
 {
@@ -344,7 +345,16 @@ where
     /// Train until iteration `until` (a total over all sessions), the early stop, or the
     /// spec's budget; checkpoints go to `checkpoints` every `checkpoint_every` iterations and
     /// at the end.
+    ///
+    /// The loop runs on a thread of rayon's global pool: the backend splits every batch with
+    /// `rayon::join`, and a join started from outside the pool waits for two worker wake-ups
+    /// (one to take the job, one to steal its second half) where one started on a worker waits
+    /// for one. That was 0.4 ms of a 3.3 ms iteration on this machine. Results do not change.
     pub fn run(&mut self, until: u64, checkpoints: &Path, observer: &mut dyn Observer) -> Result<(), TrainError> {
+        rayon::scope(|_| self.run_on_worker(until, checkpoints, observer))
+    }
+
+    fn run_on_worker(&mut self, until: u64, checkpoints: &Path, observer: &mut dyn Observer) -> Result<(), TrainError> {
         let until = until.min(self.spec.max_iterations);
         if self.state.iteration == 0 && self.replay.is_empty() {
             // Warm-up: random-policy steps before the first iteration (TF-Agents'
