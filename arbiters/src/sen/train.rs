@@ -350,6 +350,8 @@ where
     /// `rayon::join`, and a join started from outside the pool waits for two worker wake-ups
     /// (one to take the job, one to steal its second half) where one started on a worker waits
     /// for one. That was 0.4 ms of a 3.3 ms iteration on this machine. Results do not change.
+    /// The loop's `tracing` events go to the global subscriber (a thread-local one, set with
+    /// `tracing::subscriber::with_default`, does not see them unless already on a worker).
     pub fn run(&mut self, until: u64, checkpoints: &Path, observer: &mut dyn Observer) -> Result<(), TrainError> {
         rayon::scope(|_| self.run_on_worker(until, checkpoints, observer))
     }
