@@ -2,7 +2,8 @@
 """Write the `.npy` seeds of the `npy` and `raw_echoes` fuzz targets (standard library only).
 
 The fuzz corpora keep no `.npy` (the real echoes stay in ../shared/echoes, and a seed is
-cheaper to regenerate than to review), so the seeds are made here: `.ci/run` calls this before fuzzing; by hand, `python3 fuzz/make_seeds.py`.
+cheaper to regenerate than to review), so the seeds are made here: `.ci/run` calls this
+before fuzzing; by hand, `python3 fuzz/make_seeds.py`.
 Each seed aims at one branch of the reader or the cochlea:
 - npy/empty-0x7000.npy   a valid header with no rows;
 - npy/matrix-2x3.npy     a small matrix with a negative zero and a subnormal;
@@ -44,4 +45,5 @@ def main(root):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(os.path.abspath(__file__)), "corpus"))
+    default_root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "corpus")
+    main(sys.argv[1] if len(sys.argv) > 1 else default_root)

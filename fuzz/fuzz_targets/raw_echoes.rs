@@ -10,8 +10,8 @@
 //!
 //! The raw bins themselves are not ≥ 0: the 1 kHz low-pass (order-2 Butterworth, as scipy's
 //! `lfilter` in the authors' code) undershoots after a packet, so a burst followed by silence
-//! (the seed `make_seeds.py` writes to `corpus/raw_echoes`) gives bin 4 ≈ −0.064. The quiet threshold (0.75) maps
-//! those to 0 in the percept.
+//! (the seed `make_seeds.py` writes to `corpus/raw_echoes`) gives bin 4 ≈ −0.064. The quiet
+//! threshold (0.75) maps those to 0 in the percept.
 #![no_main]
 
 use brooks_worlds::cochlea::{Cochlea, FULL_BINS};

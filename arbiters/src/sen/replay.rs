@@ -213,14 +213,13 @@ impl Replay {
         }
         for _ in 0..slots {
             let action = take(1)?[0];
-            // Brooks never stores a non-finite value; one here would poison every TD target.
-            let reward = Some(f32::from_le_bytes(take(4)?.try_into().ok()?)).filter(|r| r.is_finite())?;
+            let reward = finite_f32(take(4)?)?;
             let flags = take(1)?[0];
             let mask: [u8; 16] = take(16)?.try_into().ok()?;
             let mut obs = vec![0.0f32; width];
             for (i, v) in obs.iter_mut().enumerate() {
                 if mask[i / 8] & (1 << (i % 8)) != 0 {
-                    *v = Some(f32::from_le_bytes(take(4)?.try_into().ok()?)).filter(|v| v.is_finite())?;
+                    *v = finite_f32(take(4)?)?;
                 }
             }
             replay.observations.extend_from_slice(&obs);
@@ -231,6 +230,12 @@ impl Replay {
         }
         (at == bytes.len()).then_some(replay)
     }
+}
+
+/// A little-endian f32, `None` unless finite: Brooks never stores a non-finite value, and
+/// one read from a checkpoint would poison every TD target.
+fn finite_f32(bytes: &[u8]) -> Option<f32> {
+    Some(f32::from_le_bytes(bytes.try_into().ok()?)).filter(|v| v.is_finite())
 }
 
 #[cfg(test)]
