@@ -89,7 +89,10 @@ impl Compressor {
         }
     }
 
-    /// Rectify and compress a block in place.
+    /// Rectify and compress a block in place. Never inlined: on its own, with `block` a
+    /// function argument that aliases nothing, the loop vectorises (table lookups as gathers);
+    /// inlined into the cochlea it was left scalar, at 1.6 times the cost.
+    #[inline(never)]
     pub fn apply(&self, block: &mut [f64]) {
         for v in block.iter_mut() {
             *v = self.compress(*v);

@@ -243,6 +243,9 @@ impl Environment for EchoVr {
             .map_err(world_error)?;
         if self.task.zero_first_observation {
             self.observation.clear();
+            // Otherwise the reset's info would report the previous episode's last view, which
+            // depends on which episodes this env ran before (in a battery, on the scheduling).
+            self.synth.forget_view();
         } else {
             self.synth
                 .synthesize(&self.pose, &self.objects, &mut self.streams.echo, &mut self.observation)

@@ -86,24 +86,62 @@ impl<const M: usize> Iir<M> {
     /// a1·y[n−1] term waits for the previous output: the loop-carried chain is one FMA per
     /// sample, and every other product overlaps with it. Same transfer function as
     /// [`Iir::filter`] (scipy's DF2T); the outputs agree to rounding (tested).
+    ///
+    /// The sum is [`Iir::feedforward`] then [`Iir::feedback_pair`]; the block form of the
+    /// cochlea calls the two halves separately and gets the same bits.
     #[inline(always)]
     pub fn step_pair(&self, state: &mut PairState<M>, input: [f64; 2]) -> [f64; 2] {
-        let (x, y) = (&mut state.x, &mut state.y);
-        // Shift the histories: x[k] = x[n−k], y[k] = y[n−1−k].
+        let x = &mut state.x;
+        // Shift the input history: x[k] = x[n−k].
         for k in (1..M).rev() {
             x[k] = x[k - 1];
         }
         x[0] = input;
+        let acc = [self.feedforward(|k| x[k][0]), self.feedforward(|k| x[k][1])];
+        self.feedback_pair(&mut state.y, acc)
+    }
+
+    /// The feed-forward half of one output: Σₖ b_k·x[n−k] for k = 0, 1, …, M − 1, summed in
+    /// that order from +0 with one FMA per non-zero tap. `x_lag(k)` is x[n−k]. This order is
+    /// part of the filter's definition: every form of the filter in this crate sums it so, so
+    /// that they all give the same bits.
+    #[inline(always)]
+    pub fn feedforward(&self, x_lag: impl Fn(usize) -> f64) -> f64 {
+        let mut acc = 0.0;
+        for (k, b) in self.b.iter().enumerate() {
+            // The band-passes' odd taps are zero; for the const filters this test is
+            // resolved at compile time and the product disappears.
+            if *b != 0.0 {
+                acc = b.mul_add(x_lag(k), acc);
+            }
+        }
+        acc
+    }
+
+    /// [`Iir::feedforward`] for a run of samples of both ears, interleaved ([L, R] per sample):
+    /// `x` holds the M − 1 samples before the run, then the run; `acc` gets one sum per
+    /// value of the run. No sum depends on another, so this loop vectorises across time, which
+    /// the recurrence cannot.
+    #[inline(always)]
+    pub fn feedforward_interleaved(&self, x: &[f64], acc: &mut [f64]) {
+        let history = 2 * (M - 1);
+        let n = acc.len().min(x.len().saturating_sub(history));
+        // Tap k reads x[n − k]: the run shifted back by k samples. Slices of equal length
+        // let the loop run without bounds checks.
+        let lagged: [&[f64]; M] = std::array::from_fn(|k| &x[history - 2 * k..history - 2 * k + n]);
+        for (j, a) in acc[..n].iter_mut().enumerate() {
+            *a = self.feedforward(|k| lagged[k][j]);
+        }
+    }
+
+    /// The feedback half of one sample of both ears: y[n] = acc − Σ a_k·y[n−k] for
+    /// k = M − 1 down to 1, so that only the last FMA waits for y[n−1]. `y` holds y[n−1−k] at
+    /// index k and is shifted to take y[n].
+    #[inline(always)]
+    pub fn feedback_pair(&self, y: &mut [[f64; 2]; M], acc: [f64; 2]) -> [f64; 2] {
         let mut out = [0.0; 2];
         for lane in 0..2 {
-            let mut acc = 0.0;
-            for (b, x) in self.b.iter().zip(x.iter()) {
-                // The band-passes' odd taps are zero; for the const filters this test is
-                // resolved at compile time and the product disappears.
-                if *b != 0.0 {
-                    acc = b.mul_add(x[lane], acc);
-                }
-            }
+            let mut acc = acc[lane];
             for k in (1..M - 1).rev() {
                 acc = (-self.a[k + 1]).mul_add(y[k][lane], acc);
             }
@@ -125,6 +163,7 @@ impl<const M: usize> Iir<M> {
 #[derive(Clone, Copy, Debug)]
 pub struct PairState<const M: usize> {
     x: [[f64; 2]; M],
+    /// y[n−1−k] at index k (the layout [`Iir::feedback_pair`] takes).
     y: [[f64; 2]; M],
 }
 

@@ -23,10 +23,17 @@ pub fn erb_hz(centre_hz: f64) -> f64 {
 pub struct Gammatone {
     /// Pole radius r.
     r: f64,
+    /// The numerator's coefficients 4r² and r³ (rounded once, here).
+    r4: f64,
+    r3: f64,
     /// Output scale K.
     k: f64,
-    /// e^{iθn} for the samples of one recording: (cos θn, sin θn).
-    phasor: Vec<(f64, f64)>,
+    /// e^{−iθn} for the samples of one recording, once per ear: [cos θn, −sin θn, cos θn,
+    /// −sin θn], the layout of the complex lanes [left re, left im, right re, right im].
+    /// Storing −sin θn turns the demodulation's −x·sin θn and the remodulation's
+    /// w_re·cos θn − w_im·sin θn into products and sums with the same bits (rounding to
+    /// nearest is symmetric in sign), so that one vector multiply serves all four lanes.
+    phasor: Vec<[f64; 4]>,
 }
 
 impl Gammatone {
@@ -37,9 +44,23 @@ impl Gammatone {
         let k = 2.0 * (2.0 * PI * bw).powi(4) / 6.0 / sample_rate_hz / sample_rate_hz.powi(3);
         let theta = 2.0 * PI * centre_hz / sample_rate_hz;
         let phasor = (0..samples)
-            .map(|n| ((theta * n as f64).cos(), (theta * n as f64).sin()))
+            .map(|n| {
+                let (c, s) = ((theta * n as f64).cos(), (theta * n as f64).sin());
+                [c, -s, c, -s]
+            })
             .collect();
-        Self { r, k, phasor }
+        Self {
+            r,
+            r4: 4.0 * r * r,
+            r3: r * r * r,
+            k,
+            phasor,
+        }
+    }
+
+    /// Samples this filter was built for.
+    pub fn samples(&self) -> usize {
+        self.phasor.len()
     }
 
     /// The first `n` taps of the equivalent FIR (for tests and documentation).
@@ -68,31 +89,94 @@ impl Gammatone {
         }
     }
 
-    /// Sample `n` of both ears (`n` < the `samples` given at construction).
+    /// Sample `n` of both ears (`n` < the `samples` given at construction), the four steps
+    /// in turn. The block form of the cochlea runs the same steps (demodulation and
+    /// remodulation vectorised across time, the poles sample by sample) and gets the same bits.
     #[inline(always)]
     pub fn step_pair(&self, state: &mut GammatoneState, input: [f64; 2], n: usize) -> [f64; 2] {
-        let (c, sn) = self.phasor.get(n).copied().unwrap_or((1.0, 0.0));
-        let r = self.r;
-        let (r4, r3) = (4.0 * r * r, r * r * r);
-        // Lanes: [left re, left im, right re, right im]; u = e^{−iθn}·x.
-        let mut v = [input[0] * c, -input[0] * sn, input[1] * c, -input[1] * sn];
-        for stage in state.poles.iter_mut() {
+        let phasor = self.phasor.get(n).copied().unwrap_or([1.0, -0.0, 1.0, -0.0]);
+        let v = self.poles(&mut state.poles, self.demodulate_at(n, input));
+        let d = &mut state.delay;
+        let w = self.numerator(d[0], d[1], d[2]);
+        (d[2], d[1], d[0]) = (d[1], d[0], v);
+        self.remodulate(&phasor, w)
+    }
+
+    /// The four one-pole sections 1/(1 − r z⁻¹) in cascade, one sample of the four lanes.
+    #[inline(always)]
+    pub fn poles(&self, poles: &mut [[f64; 4]; 4], mut v: [f64; 4]) -> [f64; 4] {
+        for stage in poles.iter_mut() {
             for lane in 0..4 {
-                stage[lane] = r.mul_add(stage[lane], v[lane]);
+                stage[lane] = self.r.mul_add(stage[lane], v[lane]);
                 v[lane] = stage[lane];
             }
         }
-        // w[n] = r·v[n−1] + 4r²·v[n−2] + r³·v[n−3]
-        let d = &mut state.delay;
-        let mut w = [0.0; 4];
-        for lane in 0..4 {
-            w[lane] = r.mul_add(d[0][lane], r4.mul_add(d[1][lane], r3 * d[2][lane]));
-            d[2][lane] = d[1][lane];
-            d[1][lane] = d[0][lane];
-            d[0][lane] = v[lane];
-        }
-        [self.k * (w[0] * c - w[1] * sn), self.k * (w[2] * c - w[3] * sn)]
+        v
     }
+
+    /// w[n] = r·v[n−1] + 4r²·v[n−2] + r³·v[n−3], the numerator of G(z).
+    #[inline(always)]
+    fn numerator(&self, v1: [f64; 4], v2: [f64; 4], v3: [f64; 4]) -> [f64; 4] {
+        std::array::from_fn(|lane| self.numerator_lane(v1[lane], v2[lane], v3[lane]))
+    }
+
+    #[inline(always)]
+    fn numerator_lane(&self, v1: f64, v2: f64, v3: f64) -> f64 {
+        self.r.mul_add(v1, self.r4.mul_add(v2, self.r3 * v3))
+    }
+
+    /// y = K·Re(e^{iθn}·w) per ear (the conjugate of the demodulating phasor).
+    #[inline(always)]
+    fn remodulate(&self, phasor: &[f64; 4], w: [f64; 4]) -> [f64; 2] {
+        [
+            self.remodulate_ear([w[0], w[1]], [phasor[0], phasor[1]]),
+            self.remodulate_ear([w[2], w[3]], [phasor[2], phasor[3]]),
+        ]
+    }
+
+    /// One ear: `w` = [re, im], `phasor` = [cos θn, −sin θn].
+    #[inline(always)]
+    fn remodulate_ear(&self, w: [f64; 2], phasor: [f64; 2]) -> f64 {
+        self.k * (w[0] * phasor[0] + w[1] * phasor[1])
+    }
+
+    /// Sample `n` of both ears demodulated: the four lanes that [`Gammatone::poles`] takes.
+    #[inline(always)]
+    pub fn demodulate_at(&self, n: usize, x: [f64; 2]) -> [f64; 4] {
+        demodulate(&self.phasor.get(n).copied().unwrap_or([1.0, -0.0, 1.0, -0.0]), x)
+    }
+
+    /// The numerator and remodulation for a run starting at sample `start`: `v` holds the
+    /// cascade's output (four lanes per sample) for the 3 samples before the run, then the run;
+    /// `w` is scratch of four values per sample; `out` gets both ears interleaved. Two loops
+    /// across time over flat arrays (the numerator is the same for all four lanes), which
+    /// vectorise at full width.
+    #[inline(always)]
+    pub fn remodulate_run(&self, start: usize, v: &[f64], w: &mut [f64], out: &mut [f64]) {
+        let phasor = self.phasor.get(start..).unwrap_or(&[]).as_flattened();
+        let n = (out.len() / 2)
+            .min(v.len().saturating_sub(12) / 4)
+            .min(phasor.len() / 4)
+            .min(w.len() / 4);
+        // w[n] = r·v[n−1] + 4r²·v[n−2] + r³·v[n−3]; sample i of the run is sample i + 3 of v.
+        let (v3, v2, v1) = (&v[..4 * n], &v[4..4 * n + 4], &v[8..4 * n + 8]);
+        for (((w, v1), v2), v3) in w[..4 * n].iter_mut().zip(v1).zip(v2).zip(v3) {
+            *w = self.numerator_lane(*v1, *v2, *v3);
+        }
+        for ((o, w), p) in out[..2 * n]
+            .iter_mut()
+            .zip(w.chunks_exact(2))
+            .zip(phasor.chunks_exact(2))
+        {
+            *o = self.remodulate_ear([w[0], w[1]], [p[0], p[1]]);
+        }
+    }
+}
+
+/// u[n] = e^{−iθn}·x[n] for both ears.
+#[inline(always)]
+fn demodulate(phasor: &[f64; 4], x: [f64; 2]) -> [f64; 4] {
+    [x[0] * phasor[0], x[0] * phasor[1], x[1] * phasor[2], x[1] * phasor[3]]
 }
 
 /// The running state of a [`Gammatone`] on both ears.

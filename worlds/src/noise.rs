@@ -60,12 +60,13 @@ fn sincos_turn(v: f32) -> (f32, f32) {
     (sin_a.mul_add(c, cos_a * s), cos_a.mul_add(c, -(sin_a * s)))
 }
 
-/// Pair `i` of the streams `keys`: two independent standard normals.
+/// Pair `i` of the streams `keys`: two independent standard normals. `mixed_index` is
+/// `lowbias32(i)` (the same for every call, so callers keep a table of it).
 #[inline(always)]
-fn gaussian_pair(keys: (u32, u32), i: u32) -> (f32, f32) {
+fn gaussian_pair(keys: (u32, u32), mixed_index: u32) -> (f32, f32) {
     const SCALE: f32 = 1.0 / (1u32 << 24) as f32;
-    let h1 = lowbias32(keys.0 ^ lowbias32(i));
-    let h2 = lowbias32(keys.1 ^ lowbias32(i));
+    let h1 = lowbias32(keys.0 ^ mixed_index);
+    let h2 = lowbias32(keys.1 ^ mixed_index);
     let u1 = ((h1 >> 8) as i32 + 1) as f32 * SCALE; // (0, 1]
     let u2 = (h2 >> 8) as i32 as f32 * SCALE; // [0, 1)
     let r = (-2.0 * ln_unit(u1)).sqrt();
@@ -77,6 +78,9 @@ fn gaussian_pair(keys: (u32, u32), i: u32) -> (f32, f32) {
 #[derive(Clone, Debug, Default)]
 pub struct GaussianNoise {
     normals: Vec<f32>,
+    /// lowbias32(i) for the pair indices used so far: a third of the hashing, the same in
+    /// every call, so computed once.
+    mixed_indices: Vec<u32>,
 }
 
 impl GaussianNoise {
@@ -88,9 +92,12 @@ impl GaussianNoise {
         let keys = ((key >> 32) as u32, key as u32);
         let half = out.len().div_ceil(2);
         self.normals.resize(2 * half, 0.0);
+        for i in self.mixed_indices.len()..half {
+            self.mixed_indices.push(lowbias32(i as u32));
+        }
         let (first, second) = self.normals.split_at_mut(half);
-        for (i, (a, b)) in first.iter_mut().zip(second.iter_mut()).enumerate() {
-            (*a, *b) = gaussian_pair(keys, i as u32);
+        for ((a, b), mixed) in first.iter_mut().zip(second.iter_mut()).zip(&self.mixed_indices) {
+            (*a, *b) = gaussian_pair(keys, *mixed);
         }
         for (o, z) in out.iter_mut().zip(&self.normals) {
             *o += sd.mul_add(*z as f64, mean);
@@ -147,6 +154,27 @@ mod tests {
         for lag in [1, 2, 3] {
             let c = x.windows(lag + 1).map(|w| w[0] * w[lag]).sum::<f64>() / n;
             assert!(c.abs() < 0.005, "lag {lag}: {c}");
+        }
+    }
+
+    #[test]
+    fn a_reused_generator_equals_a_fresh_one() {
+        // The table of mixed indices grows with the longest call so far; a short call after a
+        // long one, and a long one after a short one, read it as a fresh generator would.
+        let mut reused = GaussianNoise::default();
+        for (key, len) in [(5u64, 11usize), (6, 6001), (7, 3), (8, 7000)] {
+            let (mut a, mut b) = (vec![0.25; len], vec![0.25; len]);
+            reused.add(key, 0.1, 0.7, &mut a);
+            GaussianNoise::default().add(key, 0.1, 0.7, &mut b);
+            let direct: Vec<f64> = (0..len)
+                .map(|j| {
+                    let half = len.div_ceil(2);
+                    let (z1, z2) = gaussian_pair(((key >> 32) as u32, key as u32), lowbias32((j % half) as u32));
+                    0.25 + 0.7f64.mul_add((if j < half { z1 } else { z2 }) as f64, 0.1)
+                })
+                .collect();
+            assert_eq!(a, b);
+            assert_eq!(a, direct);
         }
     }
 

@@ -146,3 +146,31 @@ fn the_training_environment_starts_from_a_zero_observation() {
         "the reference holds the emission"
     );
 }
+
+#[test]
+fn a_reset_reports_the_same_info_whatever_ran_before() {
+    // A battery hands episodes to whichever env is free: the info of a reset must not depend
+    // on that env's earlier episodes (it once reported the previous episode's last view).
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/foraging.toml");
+    let spec = ExperimentSpec::load(&path).unwrap();
+    let mut fresh = brooks_worlds::echo_vr::EchoVr::new(&spec, bank());
+    let mut used = brooks_worlds::echo_vr::EchoVr::new(&spec, bank());
+    used.reset(1).unwrap();
+    for _ in 0..30 {
+        if used
+            .step(&brooks::MotorCommand {
+                linear_m_s: 5.0,
+                angular_rad_s: 0.0,
+            })
+            .unwrap()
+            .terminated
+        {
+            break;
+        }
+    }
+    assert!(!used.synth().in_view().is_empty(), "the used env heard something");
+    let (_, a) = fresh.reset(9).unwrap();
+    let (_, b) = used.reset(9).unwrap();
+    assert_eq!(format!("{a:?}"), format!("{b:?}"));
+    assert_eq!(b.objects_in_view, 0);
+}

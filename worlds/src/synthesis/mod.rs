@@ -56,8 +56,8 @@ pub struct EchoSynth {
     bank: Arc<EchoBank>,
     config: SynthConfig,
     in_view: Vec<InView>,
-    /// Per-sample gains of the window being pasted (scratch).
-    gains: Vec<f64>,
+    /// Per-sample gains of the window being pasted.
+    spreading: shift::SpreadingGains,
     noise: GaussianNoise,
 }
 
@@ -72,7 +72,7 @@ impl EchoSynth {
             bank,
             config,
             in_view: Vec::with_capacity(64),
-            gains: Vec::with_capacity(2048),
+            spreading: shift::SpreadingGains::default(),
             noise: GaussianNoise::default(),
         }
     }
@@ -85,9 +85,16 @@ impl EchoSynth {
         &self.config
     }
 
-    /// The objects heard at the last [`EchoSynth::synthesize`].
+    /// The objects heard at the last [`EchoSynth::synthesize`] (none after
+    /// [`EchoSynth::forget_view`]).
     pub fn in_view(&self) -> &[InView] {
         &self.in_view
+    }
+
+    /// Forget what the last call heard: for an observation made without synthesis (the zero
+    /// first observation of an episode), which hears nothing.
+    pub fn forget_view(&mut self) {
+        self.in_view.clear();
     }
 
     /// The recording at `pose`.
@@ -110,7 +117,7 @@ impl EchoSynth {
         for seen in &self.in_view {
             Self::add_object(
                 &self.bank,
-                &mut self.gains,
+                &mut self.spreading,
                 seen.class,
                 seen.distance_m,
                 seen.azimuth_deg,
@@ -163,9 +170,9 @@ impl EchoSynth {
     /// neighbours share the reference distance, hence the windows, the moves and the
     /// per-sample gains, which are computed once and applied to both neighbours and ears in
     /// one pass.
-    fn add_object(
-        bank: &EchoBank,
-        gains: &mut Vec<f64>,
+    fn add_object<'a>(
+        bank: &'a EchoBank,
+        spreading: &mut shift::SpreadingGains,
         class: EchoClass,
         r: f64,
         azimuth_deg: f64,
@@ -176,7 +183,7 @@ impl EchoSynth {
         let magnitude = azimuth_deg.abs();
         let frac = magnitude - magnitude.floor();
         let r_ref = windows::reference_distance(class, r);
-        let mut refs: [Option<Reference<'_>>; 2] = [None, None];
+        let mut refs: [Option<Reference<'a>>; 2] = [None, None];
         for (slot, (az, weight)) in refs
             .iter_mut()
             .zip([(magnitude.floor(), 1.0 - frac), (magnitude.ceil(), frac)])
@@ -205,32 +212,63 @@ impl EchoSynth {
         for piece in pieces(class, r_ref, r) {
             let (from, len, placement) = piece;
             let n = len.min(out.left.len().saturating_sub(placement.to));
-            gains.clear();
-            gains.extend((0..n).map(|k| {
-                if placement.spreading {
-                    placement.gain * shift::spreading(placement.from, placement.to, k)
-                } else {
-                    placement.gain
-                }
-            }));
+            let gains = spreading.fill(placement, n);
             for (ear, dst) in [(Ear::Left, &mut out.left), (Ear::Right, &mut out.right)] {
                 let dst = &mut dst[placement.to..placement.to + n];
-                for reference in refs.iter().flatten() {
-                    let echo = reference.cell.row(ear, reference.row);
-                    let back = reference.background.row(ear, reference.bg_row);
-                    let lo = from.saturating_sub(reference.cell.start);
-                    let m = n
-                        .min(echo.len().saturating_sub(lo))
-                        .min(back.len().saturating_sub(from));
-                    let (echo, back) = (&echo[lo..lo + m], &back[from..from + m]);
-                    let w = reference.weight;
-                    for (((d, g), e), b) in dst.iter_mut().zip(gains.iter()).zip(echo).zip(back) {
-                        *d += w * g * (*e as f64 - *b as f64);
+                let snippet = |reference: &Reference<'a>| reference.snippet(ear, from, n);
+                match &refs {
+                    [Some(first), Some(second)] => {
+                        // Both neighbours in one pass: per sample the first's term is added,
+                        // then the second's, the order of two passes, so the same bits.
+                        let (a, b) = (snippet(first), snippet(second));
+                        let both = a.0.len().min(b.0.len());
+                        for (((((d, g), e1), b1), e2), b2) in dst
+                            .iter_mut()
+                            .zip(gains.iter())
+                            .zip(&a.0[..both])
+                            .zip(&a.1[..both])
+                            .zip(&b.0[..both])
+                            .zip(&b.1[..both])
+                        {
+                            *d += a.2 * g * (*e1 as f64 - *b1 as f64);
+                            *d += b.2 * g * (*e2 as f64 - *b2 as f64);
+                        }
+                        for (echo, back, w) in [a, b] {
+                            add_weighted_difference(&mut dst[both..], &gains[both..], &echo[both..], &back[both..], w);
+                        }
+                    }
+                    _ => {
+                        for reference in refs.iter().flatten() {
+                            let (echo, back, w) = snippet(reference);
+                            add_weighted_difference(dst, gains, echo, back, w);
+                        }
                     }
                 }
             }
         }
         Ok(())
+    }
+}
+
+impl<'a> Reference<'a> {
+    /// The `n`-sample window of `ear` starting at sample `from`: the echo, the background
+    /// (same window), and the weight; shorter where a recording ends first.
+    fn snippet(&self, ear: Ear, from: usize, n: usize) -> (&'a [f32], &'a [f32], f64) {
+        let echo = self.cell.row(ear, self.row);
+        let back = self.background.row(ear, self.bg_row);
+        let lo = from.saturating_sub(self.cell.start);
+        let m = n
+            .min(echo.len().saturating_sub(lo))
+            .min(back.len().saturating_sub(from));
+        (&echo[lo..lo + m], &back[from..from + m], self.weight)
+    }
+}
+
+/// dst += w·g·(echo − back), sample by sample, over the shortest of the slices.
+#[inline(always)]
+fn add_weighted_difference(dst: &mut [f64], gains: &[f64], echo: &[f32], back: &[f32], w: f64) {
+    for (((d, g), e), b) in dst.iter_mut().zip(gains).zip(echo).zip(back) {
+        *d += w * g * (*e as f64 - *b as f64);
     }
 }
 

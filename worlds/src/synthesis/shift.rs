@@ -49,6 +49,65 @@ pub fn spreading(from: usize, to: usize, n: usize) -> f64 {
     ratio * ratio.sqrt()
 }
 
+/// The per-sample gains of a snippet, `placement.gain · spreading(from, to, k)` for
+/// k = 0..n (or `placement.gain` throughout where the placement has no spreading), bit for
+/// bit, computed without a division per sample.
+///
+/// A division and a square root per sample share one divider unit and were most of this
+/// cost. The quotient (from + k + 1)/(to + k + 1) is computed instead from a table of
+/// reciprocals y = RN(1/b) by Markstein's correction: q = RN(a·y), r = a − b·q (exact with an
+/// FMA), q' = RN(q + r·y). With y correctly rounded and q within one ulp of a/b, q' is the
+/// correctly rounded a/b (Markstein's theorem, e.g. Muller et al., *Handbook of
+/// Floating-Point Arithmetic*, §4.7); a test checks every pair the synthesiser can meet.
+#[derive(Clone, Debug)]
+pub struct SpreadingGains {
+    /// RN(1/b) for b = 0..=SAMPLES + 1 (index 0 unused).
+    reciprocals: Vec<f64>,
+    /// The gains of the last [`SpreadingGains::fill`] (scratch, so that a call allocates
+    /// nothing once it has reached its longest snippet).
+    gains: Vec<f64>,
+}
+
+impl Default for SpreadingGains {
+    fn default() -> Self {
+        Self {
+            reciprocals: (0..=SAMPLES + 1).map(|b| 1.0 / b as f64).collect(),
+            gains: Vec::with_capacity(2048),
+        }
+    }
+}
+
+impl SpreadingGains {
+    /// The `n` gains of `placement`.
+    pub fn fill(&mut self, placement: Placement, n: usize) -> &[f64] {
+        let gains = &mut self.gains;
+        gains.clear();
+        if !placement.spreading {
+            gains.resize(n, placement.gain);
+            return gains;
+        }
+        let (from, to) = (placement.from, placement.to);
+        // b = to + k + 1 runs over a contiguous stretch of the table.
+        let tabled = self.reciprocals.get(to + 1..).unwrap_or(&[]);
+        let fast = n.min(tabled.len());
+        gains.extend(tabled[..fast].iter().enumerate().map(|(k, y)| {
+            let (a, b) = ((from + k + 1) as f64, (to + k + 1) as f64);
+            let ratio = quotient(a, b, *y);
+            placement.gain * (ratio * ratio.sqrt())
+        }));
+        gains.extend((fast..n).map(|k| placement.gain * spreading(from, to, k)));
+        gains
+    }
+}
+
+/// a/b, correctly rounded, from y = RN(1/b) (Markstein's correction; see [`SpreadingGains`]).
+#[inline(always)]
+fn quotient(a: f64, b: f64, y: f64) -> f64 {
+    let q = a * y;
+    let r = (-q).mul_add(b, a);
+    r.mul_add(y, q)
+}
+
 /// Add `weight·(echo − background)` over a snippet, moved by `placement`, into `out`. The
 /// two slices are the same window of an echo recording and of a background recording.
 pub fn paste_difference(echo: &[f32], background: &[f32], placement: Placement, out: &mut [f64]) {
@@ -105,6 +164,55 @@ mod tests {
         let mut out = vec![0.0; SAMPLES];
         paste(&[2.0, -3.0], p, &mut out);
         assert_eq!(&out[p.to..p.to + 2], &[2.0, -3.0]);
+    }
+
+    #[test]
+    fn the_tabled_quotient_is_the_division_for_every_pair_the_synthesiser_meets() {
+        // a = from + k + 1 ≤ 2·SAMPLES + 1 (a window start plus a window), b = to + k + 1 ≤
+        // SAMPLES + 1 (the table's reach).
+        let table = SpreadingGains::default();
+        let mut wrong = 0usize;
+        for b in 1..=SAMPLES + 1 {
+            let (bf, y) = (b as f64, table.reciprocals[b]);
+            for a in 1..=2 * SAMPLES + 1 {
+                let af = a as f64;
+                wrong += usize::from(quotient(af, bf, y).to_bits() != (af / bf).to_bits());
+            }
+        }
+        assert_eq!(wrong, 0);
+    }
+
+    #[test]
+    fn the_gains_equal_the_spreading_formula_bit_for_bit() {
+        let mut table = SpreadingGains::default();
+        for (from, to, n) in [
+            (0, 0, 10),
+            (1800, 3400, 900),
+            (3400, 1800, 900),
+            (6000, 6990, 40),
+            (10, SAMPLES, 5),
+        ] {
+            for spreading_on in [true, false] {
+                let p = Placement {
+                    from,
+                    to,
+                    gain: 0.83,
+                    spreading: spreading_on,
+                };
+                let gains = table.fill(p, n);
+                let expected: Vec<u64> = (0..n)
+                    .map(|k| {
+                        if spreading_on {
+                            0.83 * spreading(from, to, k)
+                        } else {
+                            0.83
+                        }
+                        .to_bits()
+                    })
+                    .collect();
+                assert_eq!(gains.iter().map(|g| g.to_bits()).collect::<Vec<_>>(), expected);
+            }
+        }
     }
 
     #[test]
