@@ -91,7 +91,8 @@ impl Compressor {
 
     /// Rectify and compress a block in place. Never inlined: on its own, with `block` a
     /// function argument that aliases nothing, the loop vectorises (table lookups as gathers);
-    /// inlined into the cochlea it was left scalar, at 1.6 times the cost.
+    /// inlined into the cochlea's block loop it was compiled scalar (the cochlea then took
+    /// 97 µs a call instead of 63).
     #[inline(never)]
     pub fn apply(&self, block: &mut [f64]) {
         for v in block.iter_mut() {

@@ -176,7 +176,10 @@ impl Gammatone {
 /// u[n] = e^{−iθn}·x[n] for both ears.
 #[inline(always)]
 fn demodulate(phasor: &[f64; 4], x: [f64; 2]) -> [f64; 4] {
-    [x[0] * phasor[0], x[0] * phasor[1], x[1] * phasor[2], x[1] * phasor[3]]
+    // Written lane by lane over [x_l, x_l, x_r, x_r] so that it compiles to one shuffle and one
+    // four-lane multiply.
+    let x = [x[0], x[0], x[1], x[1]];
+    std::array::from_fn(|lane| x[lane] * phasor[lane])
 }
 
 /// The running state of a [`Gammatone`] on both ears.
