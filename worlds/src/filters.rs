@@ -125,7 +125,10 @@ impl<const M: usize> Iir<M> {
     #[inline(always)]
     pub fn feedforward_interleaved(&self, x: &[f64], acc: &mut [f64]) {
         let history = 2 * (M - 1);
-        let n = acc.len().min(x.len().saturating_sub(history));
+        if x.len() < history {
+            return;
+        }
+        let n = acc.len().min(x.len() - history);
         // Tap k reads x[n − k]: the run shifted back by k samples. Slices of equal length
         // let the loop run without bounds checks.
         let lagged: [&[f64]; M] = std::array::from_fn(|k| &x[history - 2 * k..history - 2 * k + n]);
@@ -188,6 +191,50 @@ mod tests {
         for m in [&BANDPASS4_20_80K.b[..], &BANDPASS2_20_80K.b[..]] {
             assert!(m.iter().sum::<f64>().abs() < 1e-12);
         }
+    }
+
+    /// The split form (feed-forward across a run, then the feedback sample by sample) of a
+    /// filter with `M` coefficients, from zero state.
+    fn split_form<const M: usize>(filter: &Iir<M>, left: &[f64], right: &[f64]) -> Vec<[f64; 2]> {
+        let mut x = vec![0.0; 2 * (M - 1)];
+        x.extend(left.iter().zip(right).flat_map(|(l, r)| [*l, *r]));
+        let mut acc = vec![0.0; 2 * left.len()];
+        filter.feedforward_interleaved(&x, &mut acc);
+        let mut y = [[0.0; 2]; M];
+        acc.chunks_exact(2)
+            .map(|a| filter.feedback_pair(&mut y, [a[0], a[1]]))
+            .collect()
+    }
+
+    #[test]
+    fn the_split_form_equals_the_per_sample_filter_bit_for_bit() {
+        let a: Vec<f64> = (0..700).map(|i| (((i * 37) % 11) as f64 - 5.0) * 1e-3).collect();
+        let b: Vec<f64> = (0..700)
+            .map(|i| if i % 3 == 0 { -0.0 } else { ((i * 13) % 7) as f64 })
+            .collect();
+        let bits = |v: Vec<[f64; 2]>| {
+            v.iter()
+                .flat_map(|p| [p[0].to_bits(), p[1].to_bits()])
+                .collect::<Vec<_>>()
+        };
+        let mut state = PairState::default();
+        let direct: Vec<[f64; 2]> = a
+            .iter()
+            .zip(&b)
+            .map(|(l, r)| BANDPASS4_20_80K.step_pair(&mut state, [*l, *r]))
+            .collect();
+        assert_eq!(bits(split_form(&BANDPASS4_20_80K, &a, &b)), bits(direct));
+        let mut state = PairState::default();
+        let direct: Vec<[f64; 2]> = a
+            .iter()
+            .zip(&b)
+            .map(|(l, r)| LOWPASS2_1K.step_pair(&mut state, [*l, *r]))
+            .collect();
+        assert_eq!(bits(split_form(&LOWPASS2_1K, &a, &b)), bits(direct));
+        // Too short an input (less than the history) leaves the sums alone.
+        let mut acc = [7.0; 4];
+        BANDPASS4_20_80K.feedforward_interleaved(&[1.0; 5], &mut acc);
+        assert_eq!(acc, [7.0; 4]);
     }
 
     #[test]

@@ -57,8 +57,9 @@ pub fn spreading(from: usize, to: usize, n: usize) -> f64 {
 /// cost. The quotient (from + k + 1)/(to + k + 1) is computed instead from a table of
 /// reciprocals y = RN(1/b) by Markstein's correction: q = RN(a·y), r = a − b·q (exact with an
 /// FMA), q' = RN(q + r·y). With y correctly rounded and q within one ulp of a/b, q' is the
-/// correctly rounded a/b (Markstein's theorem, e.g. Muller et al., *Handbook of
-/// Floating-Point Arithmetic*, §4.7); a test checks every pair the synthesiser can meet.
+/// correctly rounded a/b (Markstein, IBM J. Res. Dev. 34(1), 1990; also in Muller et al.,
+/// *Handbook of Floating-Point Arithmetic*). What this code relies on is the test, which
+/// checks every pair (a, b) the synthesiser can meet.
 #[derive(Clone, Debug)]
 pub struct SpreadingGains {
     /// RN(1/b) for b = 0..=SAMPLES + 1 (index 0 unused).
