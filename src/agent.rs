@@ -42,9 +42,27 @@ impl Streams {
     fn derive(seed: SeedTree, names: &[Cow<'static, str>]) -> Self {
         Self {
             cues: seed.child("cues").rng(),
-            loops: names.iter().map(|n| seed.child("loop").child(n).rng()).collect(),
+            loops: names.iter().map(|n| Self::loop_stream(&seed, n)).collect(),
             arbiter: seed.child("arbiter").rng(),
         }
+    }
+
+    /// The same streams as [`Streams::derive`], written over these (an episode's reset
+    /// allocates nothing).
+    fn rederive(&mut self, seed: SeedTree, names: &[Cow<'static, str>]) {
+        if self.loops.len() != names.len() {
+            *self = Self::derive(seed, names);
+            return;
+        }
+        self.cues = seed.child("cues").rng();
+        for (stream, name) in self.loops.iter_mut().zip(names) {
+            *stream = Self::loop_stream(&seed, name);
+        }
+        self.arbiter = seed.child("arbiter").rng();
+    }
+
+    fn loop_stream(seed: &SeedTree, name: &str) -> Rng {
+        seed.child("loop").child(name).rng()
     }
 }
 
@@ -124,13 +142,16 @@ where
     /// Start an episode: derive every stream from `seed`, reset all parts, and hand the cue
     /// extractor the sensor's view of the world's reference stimulus (rule 0).
     pub fn reset(&mut self, seed: SeedTree, reference: Option<&S::Stimulus>) {
-        self.streams = Streams::derive(seed, &self.names);
+        self.streams.rederive(seed, &self.names);
         self.sensor.reset();
-        self.reference = reference.map(|stimulus| {
-            let mut p = self.sensor.blank_percept();
-            self.sensor.sense(stimulus, &mut p);
-            p
-        });
+        match reference {
+            // The previous episode's reference percept is reused: a reset allocates nothing.
+            Some(stimulus) => {
+                let percept = self.reference.get_or_insert_with(|| self.sensor.blank_percept());
+                self.sensor.sense(stimulus, percept);
+            }
+            None => self.reference = None,
+        }
         self.sensor.reset();
         self.cue_extractor.reset(self.reference.as_ref());
         self.loops.iter_mut().for_each(|b| b.reset());

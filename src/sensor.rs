@@ -13,7 +13,8 @@ pub trait Sensor {
     /// A percept of the right shape, filled with the sensor's "nothing heard" value.
     fn blank_percept(&self) -> Self::Percept;
 
-    /// Process one stimulus.
+    /// Process one stimulus. `percept` is the one the caller keeps from step to step (the
+    /// previous percept, or a blank one): write all of it.
     fn sense(&mut self, stimulus: &Self::Stimulus, percept: &mut Self::Percept);
 
     /// Called at the start of every episode.

@@ -1,0 +1,89 @@
+//! The training environment's step allocates nothing once it is warm (issue: "allocation-free
+//! per step"): a counting global allocator watches this thread through steps and resets.
+
+use brooks::{BoxedBehavior, Environment, SeedTree, SelectionEnv};
+use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
+use brooks_worlds::cochlea::Cochlea;
+use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
+use brooks_worlds::echo_bank::EchoBank;
+use brooks_worlds::echo_vr::EchoVr;
+use brooks_worlds::experiment::ExperimentSpec;
+use brooks_worlds::synthesis::windows::span_of;
+use rand::Rng as _;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// The system allocator, counting the allocations of threads that asked to be watched.
+struct Counting;
+
+thread_local! {
+    static WATCHED: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+fn note_allocation() {
+    if WATCHED.with(Cell::get) {
+        COUNT.with(|c| c.set(c.get() + 1));
+    }
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator; the counting touches
+// only two const-initialised thread-locals, which allocate nothing.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        note_allocation();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        note_allocation();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+#[test]
+fn a_warm_training_env_step_allocates_nothing() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/foraging.toml");
+    let spec = ExperimentSpec::load(&path).unwrap();
+    let bank = Arc::new(EchoBank::new(
+        Box::new(ProceduralSource::new(ProceduralConfig::default())),
+        span_of,
+    ));
+    // Every cell rendered first: the lazy bank allocates a cell the first time it is heard.
+    bank.warm().unwrap();
+    let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
+    let world = EchoVr::new(&spec, bank);
+    let mut env = SelectionEnv::new(world, Cochlea::default(), EchoCueExtractor::default(), loops, 0.02).unwrap();
+    let mut rng = SeedTree::new(4).rng();
+    let mut episode = 0u64;
+    env.reset(episode).unwrap();
+    // Random actions; returns the resets it made.
+    let mut run = |steps: usize, env: &mut SelectionEnv<EchoVr, Cochlea, EchoCueExtractor>| {
+        let mut resets = 0;
+        for _ in 0..steps {
+            let action = rng.gen_range(0..2usize);
+            let t = env.step(&action).unwrap();
+            if t.terminated || t.truncated {
+                episode += 1;
+                resets += 1;
+                env.reset(episode).unwrap();
+            }
+        }
+        resets
+    };
+    // Warm-up: scratch buffers grow to their largest sizes.
+    run(3000, &mut env);
+    WATCHED.with(|w| w.set(true));
+    let resets = run(3000, &mut env);
+    WATCHED.with(|w| w.set(false));
+    let allocations = COUNT.with(Cell::get);
+    assert!(resets > 0, "the watched steps include resets");
+    assert_eq!(allocations, 0, "allocations in 3000 warm steps ({resets} resets)");
+}
