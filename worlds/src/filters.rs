@@ -206,6 +206,15 @@ mod tests {
             .collect()
     }
 
+    /// [`Iir::step_pair`] over both signals, from zero state.
+    fn per_sample<const M: usize>(filter: &Iir<M>, left: &[f64], right: &[f64]) -> Vec<[f64; 2]> {
+        let mut state = PairState::default();
+        left.iter()
+            .zip(right)
+            .map(|(l, r)| filter.step_pair(&mut state, [*l, *r]))
+            .collect()
+    }
+
     #[test]
     fn the_split_form_equals_the_per_sample_filter_bit_for_bit() {
         let a: Vec<f64> = (0..700).map(|i| (((i * 37) % 11) as f64 - 5.0) * 1e-3).collect();
@@ -217,20 +226,14 @@ mod tests {
                 .flat_map(|p| [p[0].to_bits(), p[1].to_bits()])
                 .collect::<Vec<_>>()
         };
-        let mut state = PairState::default();
-        let direct: Vec<[f64; 2]> = a
-            .iter()
-            .zip(&b)
-            .map(|(l, r)| BANDPASS4_20_80K.step_pair(&mut state, [*l, *r]))
-            .collect();
-        assert_eq!(bits(split_form(&BANDPASS4_20_80K, &a, &b)), bits(direct));
-        let mut state = PairState::default();
-        let direct: Vec<[f64; 2]> = a
-            .iter()
-            .zip(&b)
-            .map(|(l, r)| LOWPASS2_1K.step_pair(&mut state, [*l, *r]))
-            .collect();
-        assert_eq!(bits(split_form(&LOWPASS2_1K, &a, &b)), bits(direct));
+        assert_eq!(
+            bits(split_form(&BANDPASS4_20_80K, &a, &b)),
+            bits(per_sample(&BANDPASS4_20_80K, &a, &b))
+        );
+        assert_eq!(
+            bits(split_form(&LOWPASS2_1K, &a, &b)),
+            bits(per_sample(&LOWPASS2_1K, &a, &b))
+        );
         // Too short an input (less than the history) leaves the sums alone.
         let mut acc = [7.0; 4];
         BANDPASS4_20_80K.feedforward_interleaved(&[1.0; 5], &mut acc);

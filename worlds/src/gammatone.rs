@@ -94,8 +94,8 @@ impl Gammatone {
     /// remodulation vectorised across time, the poles sample by sample) and gets the same bits.
     #[inline(always)]
     pub fn step_pair(&self, state: &mut GammatoneState, input: [f64; 2], n: usize) -> [f64; 2] {
-        let phasor = self.phasor.get(n).copied().unwrap_or([1.0, -0.0, 1.0, -0.0]);
-        let v = self.poles(&mut state.poles, self.demodulate_at(n, input));
+        let phasor = self.phasor_at(n);
+        let v = self.poles(&mut state.poles, demodulate(&phasor, input));
         let d = &mut state.delay;
         let w = self.numerator(d[0], d[1], d[2]);
         (d[2], d[1], d[0]) = (d[1], d[0], v);
@@ -140,10 +140,17 @@ impl Gammatone {
         self.k * (w[0] * phasor[0] + w[1] * phasor[1])
     }
 
+    /// The phasor of sample `n`; past the samples built for, that of θn = 0 (with −0 for the
+    /// sine, so that the products keep the signs of the subtracting form).
+    #[inline(always)]
+    fn phasor_at(&self, n: usize) -> [f64; 4] {
+        self.phasor.get(n).copied().unwrap_or([1.0, -0.0, 1.0, -0.0])
+    }
+
     /// Sample `n` of both ears demodulated: the four lanes that [`Gammatone::poles`] takes.
     #[inline(always)]
     pub fn demodulate_at(&self, n: usize, x: [f64; 2]) -> [f64; 4] {
-        demodulate(&self.phasor.get(n).copied().unwrap_or([1.0, -0.0, 1.0, -0.0]), x)
+        demodulate(&self.phasor_at(n), x)
     }
 
     /// The numerator and remodulation for a run starting at sample `start`: `v` holds the
