@@ -350,17 +350,19 @@ fn write_results(
         partial.policy_hash.as_deref().unwrap_or("no hash"),
         partial.bank
     );
-    let _ = writeln!(md, "Rates in percent; `paper` is the paper's figure (REFERENCE_MODEL §7), `Δ` ours − paper. Strict success is the code's ≤ 45° rule; relaxed success adds the notebooks' post-hoc relabelling (a recorded step within 0.4 m and 45°), which the paper's reported success includes.\n");
+    let _ = writeln!(md, "Rates in percent. `strict` counts as the test script does (success = food contact within 45°). `as reported` counts as the paper's notebook does: its result files were amended by hand, setting to success the episodes the environment had rewarded (a food contact within the training env's 80° capture cone) but the script had not counted (the \"unregistered successes\": 26 of the box maze's 1000 episodes, 48 of the donut's); `relaxed_success` is that count. `paper` is the paper's figure (REFERENCE_MODEL §7), and `Δ` is as reported − paper.\n");
     let (mut box_first, mut box_last) = (0.0, 0.0);
     for run in &partial.batteries {
         let r = &run.report;
         let rates = r.rates();
+        let reported = outcome::reported_rates(&r.outcomes());
         let paper_rates = paper::rates(&run.name);
         let (first, last) = approach_fractions(&r.episodes);
         if run.name == "box-maze" {
             (box_first, box_last) = (first, last);
         }
         let mut rates_json = serde_json::Map::new();
+        let mut reported_json = serde_json::Map::new();
         let mut paper_json = serde_json::Map::new();
         let mut diff_json = serde_json::Map::new();
         let _ = writeln!(
@@ -372,22 +374,31 @@ fn write_results(
             run.seconds,
             r.episodes.len() as f64 / run.seconds.max(1e-9)
         );
-        let _ = writeln!(md, "| outcome | Brooks | paper | Δ |\n| --- | ---: | ---: | ---: |");
+        let _ = writeln!(
+            md,
+            "| outcome | Brooks, strict | Brooks, as reported | paper | Δ |\n| --- | ---: | ---: | ---: | ---: |"
+        );
+        let cell = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{:.1}", 100.0 * v));
         for key in RATE_KEYS {
             let ours = rates.get(key).copied().unwrap_or(0.0);
             rates_json.insert(key.into(), json!(ours));
-            let theirs = paper_rates.as_ref().and_then(|p| p.get(key).copied());
-            if let Some(t) = theirs {
-                paper_json.insert(key.into(), json!(t));
-                diff_json.insert(key.into(), json!(ours - t));
+            let as_reported = reported.get(key).copied();
+            if let Some(v) = as_reported {
+                reported_json.insert(key.into(), json!(v));
             }
-            let cell = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{:.1}", 100.0 * v));
+            let theirs = paper_rates.as_ref().and_then(|p| p.get(key).copied());
+            let diff = theirs.zip(as_reported).map(|(t, v)| v - t);
+            if let (Some(t), Some(d)) = (theirs, diff) {
+                paper_json.insert(key.into(), json!(t));
+                diff_json.insert(key.into(), json!(d));
+            }
             let _ = writeln!(
                 md,
-                "| {key} | {:.1} | {} | {} |",
+                "| {key} | {:.1} | {} | {} | {} |",
                 100.0 * ours,
+                cell(as_reported),
                 cell(theirs),
-                theirs.map_or("–".into(), |t| format!("{:+.1}", 100.0 * (ours - t)))
+                diff.map_or("–".into(), |d| format!("{:+.1}", 100.0 * d))
             );
         }
         let _ = writeln!(md, "\nApproach loop driving: {:.1} % of the first 100 steps, {:.1} % of the last 20 steps of successful episodes.\n", 100.0 * first, 100.0 * last);
@@ -397,6 +408,7 @@ fn write_results(
                 "episodes": r.episodes.len(),
                 "attempts": r.attempts,
                 "rates": rates_json,
+                "as_reported": reported_json,
                 "paper": paper_json,
                 "difference": diff_json,
                 "approach_first_100": first,
@@ -407,31 +419,30 @@ fn write_results(
         );
         summary.insert(
             run.name.clone(),
-            json!({ "rates": batteries[&run.name]["rates"], "paper": batteries[&run.name]["paper"] }),
+            json!({
+                "rates": batteries[&run.name]["rates"],
+                "as_reported": batteries[&run.name]["as_reported"],
+                "paper": batteries[&run.name]["paper"],
+            }),
         );
         std::fs::write(traces_dir.join(format!("{}.jsonl", run.name)), &run.traces)?;
-        // Outcome bars (Figs. 7, 9, 10).
-        let categories = ["success", "relaxed_success", "collision", "miss", "bail", "wrong_way"];
+        // Outcome bars (Figs. 7, 9, 10): counted as the paper counts, beside the paper's; the
+        // strict success alone, for which the paper gives no figure.
+        let categories = ["success", "collision", "miss", "bail", "wrong_way"];
         let bars = OutcomeBars {
-            title: format!("{}: outcomes of {} episodes", run.name, r.episodes.len()),
-            categories: categories.iter().map(|c| c.replace('_', " ")).collect(),
-            ours: categories
-                .iter()
-                .map(|c| rates.get(c).copied().unwrap_or(0.0))
+            title: format!("{}: outcomes of {} episodes, as reported", run.name, r.episodes.len()),
+            categories: std::iter::once("strict success".to_string())
+                .chain(categories.iter().map(|c| c.replace('_', " ")))
                 .collect(),
-            paper: categories
-                .iter()
-                .map(|c| {
-                    paper_rates.as_ref().and_then(|p| {
-                        p.get(c).copied().or_else(|| {
-                            if *c == "relaxed_success" {
-                                p.get("success").copied()
-                            } else {
-                                None
-                            }
-                        })
-                    })
-                })
+            ours: std::iter::once(rates.get("success").copied().unwrap_or(0.0))
+                .chain(categories.iter().map(|c| reported.get(c).copied().unwrap_or(0.0)))
+                .collect(),
+            paper: std::iter::once(None)
+                .chain(
+                    categories
+                        .iter()
+                        .map(|c| paper_rates.as_ref().and_then(|p| p.get(c).copied())),
+                )
                 .collect(),
         };
         figures::outcome_bars(&figures_dir.join(format!("outcomes-{}", run.name)), &bars)?;

@@ -104,7 +104,13 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         println!("  {:<22} {:6.1} %", label.name(), 100.0 * rates[label.name()]);
     }
     println!("  {:<22} {:6.1} %", "collision (all)", 100.0 * rates["collision"]);
-    println!("  {:<22} {:6.1} %", "relaxed success", 100.0 * rates["relaxed_success"]);
+    // The paper's reported success counts this way (worlds/src/outcome.rs).
+    println!(
+        "  {:<22} {:6.1} %   (food contact within {}°, as the paper counts)",
+        "relaxed success",
+        100.0 * rates["relaxed_success"],
+        spec.protocol.labels.relaxed_cone_deg
+    );
     if args.json {
         println!(
             "{}",

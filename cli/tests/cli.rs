@@ -136,3 +136,66 @@ fn bench_env_prints_its_speed() {
     let json = last_json_line(&out.stdout);
     assert!(json["steps_per_s"].as_f64().unwrap() > 0.0 && json["us_per_step"].as_f64().unwrap() > 0.0);
 }
+
+/// Relaxed success is what the environment rewarded: in the box maze (one capture ends the
+/// episode), an episode is a relaxed success exactly when its return is the food reward,
+/// i.e. a food contact within the env's 80° capture cone — the paper's "unregistered
+/// successes" (worlds/src/outcome.rs). With the committed policy and seed 1, some of the first
+/// 60 episodes touch the food wider than 45°, so the two successes differ.
+#[test]
+fn relaxed_success_counts_the_contacts_the_environment_rewarded() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("t.jsonl");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let out = brooks()
+        .current_dir(root)
+        .args([
+            "run",
+            "specs/experiments/box-maze.toml",
+            "--policy",
+            "models/sen-default.safetensors",
+            "--episodes",
+            "60",
+            "--seed",
+            "1",
+            "--json",
+            "--trace",
+            trace.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rates = last_json_line(&out.stdout)["rates"].clone();
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let (mut ends, mut rewarded, mut wide) = (0, 0, 0);
+    for line in text.lines() {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        match v["type"].as_str() {
+            Some("end") => {
+                ends += 1;
+                rewarded += usize::from(v["total_reward"].as_f64() == Some(2.0));
+            }
+            Some("step") => {
+                if let Some(az) = v["info"]["contact_azimuth_deg"].as_f64() {
+                    wide += usize::from(az.abs() > 45.0 && az.abs() <= 80.0);
+                }
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(ends, 60);
+    let relaxed = rates["relaxed_success"].as_f64().unwrap();
+    let strict = rates["success"].as_f64().unwrap();
+    assert!(
+        (relaxed - rewarded as f64 / 60.0).abs() < 1e-12,
+        "{rates}, {rewarded} rewarded"
+    );
+    assert!(
+        wide > 0,
+        "no wide contact in these episodes: the test would not tell the two apart"
+    );
+    assert!(
+        (relaxed - strict - wide as f64 / 60.0).abs() < 1e-12,
+        "{rates}, {wide} wide contacts"
+    );
+}

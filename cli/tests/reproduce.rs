@@ -71,6 +71,15 @@ fn reproduce_writes_results_figures_and_traces_and_shards_merge_to_the_same_resu
         }
     }
     assert!(summary["batteries"]["box-maze"]["paper"]["success"].as_f64() == Some(0.946));
+    // Counted as the paper counts: the relaxed successes are successes, the labels sum to one.
+    let box_maze = &summary["batteries"]["box-maze"];
+    let reported = &box_maze["as_reported"];
+    assert_eq!(reported["success"], box_maze["rates"]["relaxed_success"], "{box_maze}");
+    let total: f64 = ["success", "collision", "miss", "bail", "wrong_way"]
+        .iter()
+        .map(|k| reported[*k].as_f64().unwrap_or(f64::NAN))
+        .sum();
+    assert!((total - 1.0).abs() < 1e-9, "{reported}");
     assert!(
         summary["approach_first_100"].is_number()
             && summary["approach_last_20"].is_number()
@@ -85,7 +94,7 @@ fn reproduce_writes_results_figures_and_traces_and_shards_merge_to_the_same_resu
         assert!(whole.join("figures").join(f).is_file(), "{f} missing");
     }
     let md = std::fs::read_to_string(whole.join("results.md")).unwrap();
-    assert!(md.contains("| success |") && md.contains("paper"));
+    assert!(md.contains("| success |") && md.contains("as reported") && md.contains("paper"));
 
     // The thread count changes nothing.
     let single = tmp.path().join("single-thread");

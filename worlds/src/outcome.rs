@@ -3,6 +3,20 @@
 //!
 //! Labels are computed from the *recorded* track — the state before each action, as the
 //! reference logs hold it (the final pose is not recorded) — and from how the episode ended.
+//!
+//! Two countings of success. *Strict* success is the test script's own (`run_1000_episodes.py`:
+//! food hit with |azimuth| ≤ 45°). The rates the paper reports are not that: the notebook that
+//! prints them (`Analyze_1000_eps_of_donut.ipynb`) loads result files amended by hand, where a
+//! list of "unregistered_success" episodes (26 in the box maze, 48 in the donut) had their
+//! score set to 1. The cell before the list counts the episodes whose return is 2, the food
+//! reward: our reading is that the list holds the episodes the environment rewarded — a food
+//! contact within the training env's capture cone (≤ 80°, `bat_snake_env.py`) — but the
+//! script did not count because the contact was wider than 45°. *Relaxed* success is that
+//! count: strict success, or a food contact within `relaxed_cone_deg`. (The rule "distance
+//! < 0.4 m and |azimuth| < 45°" that appears in those cells only cuts the amended episodes'
+//! records short; it selects nothing, and on a recorded track it can never hold: every
+//! recorded pose after the first is one the contact test saw, and a pose that near the food is
+//! a contact, which ends a test episode.)
 
 use brooks::spec::{Validate, Validator};
 use brooks::Pose;
@@ -85,9 +99,10 @@ pub struct LabelRules {
     /// A collision is intentional when the target's |azimuth| at the last recorded pose is
     /// below this (45°).
     pub intentional_cone_deg: f64,
-    /// Relaxed success (the notebooks' post-hoc relabelling): some recorded step had the
-    /// target nearer than this and within `relaxed_cone_deg`.
-    pub relaxed_distance_m: f64,
+    /// Relaxed success (the notebooks' post-hoc relabelling, see the module doc): a food
+    /// contact with |azimuth| within this cone, the capture cone of the environment that
+    /// rewarded it (80° in the training env, 45° in the Monte Carlo env). Not below
+    /// `success_cone_deg`.
     pub relaxed_cone_deg: f64,
 }
 
@@ -98,8 +113,7 @@ impl LabelRules {
         bail_distance_m: 0.5,
         bail_cone_deg: 10.0,
         intentional_cone_deg: 45.0,
-        relaxed_distance_m: 0.4,
-        relaxed_cone_deg: 45.0,
+        relaxed_cone_deg: 80.0,
     };
     pub const TRAP: Self = Self {
         trap: true,
@@ -120,7 +134,16 @@ impl Validate for LabelRules {
             v.within(key, value, 0.0, 180.0);
         }
         v.within("bail_distance_m", self.bail_distance_m, 0.0, 100.0);
-        v.within("relaxed_distance_m", self.relaxed_distance_m, 0.0, 100.0);
+        v.require(
+            "relaxed_cone_deg",
+            self.relaxed_cone_deg >= self.success_cone_deg,
+            || {
+                format!(
+                    "{} is narrower than success_cone_deg ({}): a relaxed success must count every strict one",
+                    self.relaxed_cone_deg, self.success_cone_deg
+                )
+            },
+        );
     }
 }
 
@@ -128,8 +151,20 @@ impl Validate for LabelRules {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Outcome {
     pub label: Label,
-    /// Success, or (not a trap) a recorded step met the relaxed-success condition.
+    /// Success, or (not a trap) a food contact within the relaxed cone.
     pub relaxed_success: bool,
+}
+
+impl Outcome {
+    /// The label as the paper's notebook counts it: relaxed successes are successes, every
+    /// other episode keeps its label.
+    pub fn as_reported(&self) -> Label {
+        if self.relaxed_success {
+            Label::Success
+        } else {
+            self.label
+        }
+    }
 }
 
 /// Success: a food contact within the success cone.
@@ -160,12 +195,10 @@ pub fn collision_kind(rules: &LabelRules, track: &[TrackSample]) -> Label {
     }
 }
 
-/// The relaxed-success condition on the track.
-pub fn is_relaxed_success(rules: &LabelRules, track: &[TrackSample]) -> bool {
-    !rules.trap
-        && track.iter().any(|s| {
-            s.target_distance_m < rules.relaxed_distance_m && s.target_azimuth_deg.abs() < rules.relaxed_cone_deg
-        })
+/// Relaxed success: a food contact within the relaxed cone (the contacts the environment
+/// rewarded; see the module doc).
+pub fn is_relaxed_success(rules: &LabelRules, ending: Ending) -> bool {
+    !rules.trap && matches!(ending, Ending::FoodContact { azimuth_deg } if azimuth_deg.abs() <= rules.relaxed_cone_deg)
 }
 
 /// The label of an episode: success; else a collision (accidental or intentional); else
@@ -183,27 +216,40 @@ pub fn label(rules: &LabelRules, track: &[TrackSample], ending: Ending) -> Outco
     };
     Outcome {
         label,
-        relaxed_success: success
-            || (label != Label::CollisionIntentional
-                && label != Label::CollisionAccidental
-                && is_relaxed_success(rules, track)),
+        relaxed_success: success || is_relaxed_success(rules, ending),
     }
 }
 
-/// Rates of a battery, keyed as the CLI's `--json` line: every label, `collision` (both
-/// kinds) and `relaxed_success`.
+/// Rates of a battery, keyed as the CLI's `--json` line: every (strict) label, `collision`
+/// (both kinds) and `relaxed_success`.
 pub fn rates(outcomes: &[Outcome]) -> BTreeMap<&'static str, f64> {
+    let mut out = label_rates(outcomes, |o| o.label);
     let n = outcomes.len().max(1) as f64;
-    let count = |f: &dyn Fn(&Outcome) -> bool| outcomes.iter().filter(|o| f(o)).count() as f64 / n;
+    out.insert(
+        "relaxed_success",
+        outcomes.iter().filter(|o| o.relaxed_success).count() as f64 / n,
+    );
+    out
+}
+
+/// The same labels counted as the paper reports them ([`Outcome::as_reported`]): the rates
+/// to set beside the paper's (its success, miss, bail and wrong-way sum to 100 % after the
+/// relabelling).
+pub fn reported_rates(outcomes: &[Outcome]) -> BTreeMap<&'static str, f64> {
+    label_rates(outcomes, |o| o.as_reported())
+}
+
+fn label_rates(outcomes: &[Outcome], label: impl Fn(&Outcome) -> Label) -> BTreeMap<&'static str, f64> {
+    let n = outcomes.len().max(1) as f64;
+    let count = |f: &dyn Fn(Label) -> bool| outcomes.iter().filter(|o| f(label(o))).count() as f64 / n;
     let mut out = BTreeMap::new();
     for l in Label::ALL {
-        out.insert(l.name(), count(&|o: &Outcome| o.label == l));
+        out.insert(l.name(), count(&|x| x == l));
     }
     out.insert(
         "collision",
-        count(&|o: &Outcome| matches!(o.label, Label::CollisionAccidental | Label::CollisionIntentional)),
+        count(&|x| matches!(x, Label::CollisionAccidental | Label::CollisionIntentional)),
     );
-    out.insert("relaxed_success", count(&|o: &Outcome| o.relaxed_success));
     out
 }
 
@@ -319,18 +365,49 @@ mod tests {
     }
 
     #[test]
-    fn relaxed_success_counts_a_close_frontal_pass() {
-        let o = label(&LabelRules::MAZE, &track(4.5, (0.35, 30.0)), Ending::Other);
+    fn relaxed_success_counts_a_contact_within_the_rewarded_cone() {
+        let r = LabelRules::MAZE;
+        let wide = label(&r, &track(4.5, (1.0, 30.0)), Ending::FoodContact { azimuth_deg: -60.0 });
         assert_eq!(
-            o,
+            wide,
             Outcome {
                 label: Label::Miss,
                 relaxed_success: true
             }
         );
-        let o = label(&LabelRules::MAZE, &track(4.5, (0.35, 50.0)), Ending::Other);
-        assert!(!o.relaxed_success);
-        assert!(!label(&LabelRules::TRAP, &track(4.5, (0.35, 5.0)), Ending::Other).relaxed_success);
+        assert_eq!(wide.as_reported(), Label::Success);
+        assert!(is_relaxed_success(&r, Ending::FoodContact { azimuth_deg: 80.0 }));
+        let too_wide = label(&r, &track(4.5, (1.0, 30.0)), Ending::FoodContact { azimuth_deg: 80.5 });
+        assert!(!too_wide.relaxed_success);
+        assert_eq!(too_wide.as_reported(), Label::Miss);
+        // Without a contact nothing is relaxed, however close the track came.
+        let pass = label(&r, &track(4.5, (0.35, 2.0)), Ending::Other);
+        assert!(!pass.relaxed_success);
+        assert_eq!(pass.as_reported(), Label::Bail);
+        assert!(!label(&r, &track(4.5, (0.35, 2.0)), Ending::Collision).relaxed_success);
+        // A trap has no success of either kind.
+        let trap = label(
+            &LabelRules::TRAP,
+            &track(4.5, (1.0, 5.0)),
+            Ending::FoodContact { azimuth_deg: 5.0 },
+        );
+        assert!(!trap.relaxed_success);
+    }
+
+    #[test]
+    fn a_relaxed_cone_narrower_than_the_success_cone_is_refused() {
+        let mut v = Validator::new();
+        LabelRules::MAZE.validate(&mut v);
+        assert!(v.finish().is_empty());
+        let mut v = Validator::new();
+        LabelRules {
+            relaxed_cone_deg: 30.0,
+            ..LabelRules::MAZE
+        }
+        .validate(&mut v);
+        let problems = v.finish();
+        assert_eq!(problems.len(), 1);
+        assert!(problems[0].reason.contains("narrower"), "{problems:?}");
     }
 
     #[test]
@@ -358,5 +435,59 @@ mod tests {
         assert!((total - 1.0).abs() < 1e-12);
         assert_eq!(r["collision"], 0.25);
         assert_eq!(r["relaxed_success"], 0.5);
+        // As reported, the relaxed miss is a success and the labels still sum to one.
+        let reported = reported_rates(&outcomes);
+        let total: f64 = Label::ALL.iter().map(|l| reported[l.name()]).sum();
+        assert!((total - 1.0).abs() < 1e-12);
+        assert_eq!(reported["success"], 0.5);
+        assert_eq!(reported["miss"], 0.0);
+        assert_eq!(reported["collision"], 0.25);
+        assert!(!reported.contains_key("relaxed_success"));
+    }
+
+    mod properties {
+        use super::*;
+        use proptest::prelude::*;
+
+        fn ending() -> impl Strategy<Value = Ending> {
+            prop_oneof![
+                (-180.0..180.0f64).prop_map(|azimuth_deg| Ending::FoodContact { azimuth_deg }),
+                Just(Ending::Collision),
+                Just(Ending::Other),
+            ]
+        }
+
+        fn sample() -> impl Strategy<Value = TrackSample> {
+            (-8.0..8.0f64, -8.0..8.0f64, 0.0..12.0f64, -180.0..180.0f64).prop_map(|(x, y, d, az)| TrackSample {
+                pose: Pose::new(x, y, 0.0),
+                target_distance_m: d,
+                target_azimuth_deg: az,
+            })
+        }
+
+        proptest! {
+            /// What a user would state of the two countings: every strict success is a
+            /// relaxed one; a relaxed success is a food contact within the relaxed cone and
+            /// nothing else; traps have neither; as reported, only relaxed successes change.
+            #[test]
+            fn relaxed_success_widens_strict_success_and_nothing_else(
+                trap in any::<bool>(),
+                ending in ending(),
+                track in proptest::collection::vec(sample(), 0..20),
+            ) {
+                let rules = if trap { LabelRules::TRAP } else { LabelRules::MAZE };
+                let o = label(&rules, &track, ending);
+                if o.label == Label::Success {
+                    prop_assert!(o.relaxed_success);
+                }
+                let within = matches!(ending, Ending::FoodContact { azimuth_deg } if azimuth_deg.abs() <= 80.0);
+                prop_assert_eq!(o.relaxed_success, !trap && within);
+                if o.relaxed_success {
+                    prop_assert_eq!(o.as_reported(), Label::Success);
+                } else {
+                    prop_assert_eq!(o.as_reported(), o.label);
+                }
+            }
+        }
     }
 }
