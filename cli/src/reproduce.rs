@@ -350,7 +350,7 @@ fn write_results(
         partial.policy_hash.as_deref().unwrap_or("no hash"),
         partial.bank
     );
-    let _ = writeln!(md, "Rates in percent. `strict` counts as the test script does (success = food contact within 45°). `as reported` counts as the paper's notebook does: its result files were amended by hand, setting to success the episodes the environment had rewarded (a food contact within the training env's 80° capture cone) but the script had not counted (the \"unregistered successes\": 26 of the box maze's 1000 episodes, 48 of the donut's); `relaxed_success` is that count. `paper` is the paper's figure (REFERENCE_MODEL §7), and `Δ` is as reported − paper.\n");
+    let _ = writeln!(md, "Rates in percent. `strict` counts as the test script does (success = food contact within 45°). `as reported` counts as, by our reading, the paper's notebook does: its result files were amended by hand, setting to success a list of \"unregistered successes\" (26 of the box maze's 1000 episodes, 48 of the donut's), which we read as the episodes the environment had rewarded (a food contact within its capture cone: 80° in the training env, 45° in the Monte Carlo one) but the script had not counted; `relaxed_success` is that count (README, \"How success is counted\"). `paper` is the paper's figure (REFERENCE_MODEL §7), and `Δ` is as reported − paper.\n");
     let (mut box_first, mut box_last) = (0.0, 0.0);
     for run in &partial.batteries {
         let r = &run.report;

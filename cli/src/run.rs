@@ -104,13 +104,19 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         println!("  {:<22} {:6.1} %", label.name(), 100.0 * rates[label.name()]);
     }
     println!("  {:<22} {:6.1} %", "collision (all)", 100.0 * rates["collision"]);
-    // The paper's reported success counts this way (worlds/src/outcome.rs).
-    println!(
-        "  {:<22} {:6.1} %   (food contact within {}°, as the paper counts)",
-        "relaxed success",
-        100.0 * rates["relaxed_success"],
-        spec.protocol.labels.relaxed_cone_deg
-    );
+    // By our reading of its notebook, the paper's reported success counts this way
+    // (worlds/src/outcome.rs); a trap has no success to relax.
+    let labels = &spec.protocol.labels;
+    if labels.trap {
+        println!("  {:<22}    n/a   (trap: no success)", "relaxed success");
+    } else {
+        println!(
+            "  {:<22} {:6.1} %   (food contact within {}°, as the paper counts by our reading)",
+            "relaxed success",
+            100.0 * rates["relaxed_success"],
+            labels.relaxed_cone_deg
+        );
+    }
     if args.json {
         println!(
             "{}",

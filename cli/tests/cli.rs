@@ -167,7 +167,7 @@ fn relaxed_success_counts_the_contacts_the_environment_rewarded() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let rates = last_json_line(&out.stdout)["rates"].clone();
     let text = std::fs::read_to_string(&trace).unwrap();
-    let (mut ends, mut rewarded, mut wide) = (0, 0, 0);
+    let (mut ends, mut rewarded, mut wide, mut contacts) = (0, 0, 0, 0);
     for line in text.lines() {
         let v: serde_json::Value = serde_json::from_str(line).unwrap();
         match v["type"].as_str() {
@@ -177,6 +177,7 @@ fn relaxed_success_counts_the_contacts_the_environment_rewarded() {
             }
             Some("step") => {
                 if let Some(az) = v["info"]["contact_azimuth_deg"].as_f64() {
+                    contacts += 1;
                     wide += usize::from(az.abs() > 45.0 && az.abs() <= 80.0);
                 }
             }
@@ -197,5 +198,10 @@ fn relaxed_success_counts_the_contacts_the_environment_rewarded() {
     assert!(
         (relaxed - strict - wide as f64 / 60.0).abs() < 1e-12,
         "{rates}, {wide} wide contacts"
+    );
+    // Every contact ends a test episode; those wider than 80° are not relaxed successes.
+    assert!(
+        relaxed <= contacts as f64 / 60.0 + 1e-12,
+        "{rates}, {contacts} contacts"
     );
 }

@@ -80,6 +80,17 @@ fn reproduce_writes_results_figures_and_traces_and_shards_merge_to_the_same_resu
         .map(|k| reported[*k].as_f64().unwrap_or(f64::NAN))
         .sum();
     assert!((total - 1.0).abs() < 1e-9, "{reported}");
+    // In results.json, Δ is as reported − paper.
+    let written = &results(&whole)["batteries"]["box-maze"];
+    let (ours, paper) = (
+        written["as_reported"]["success"].as_f64(),
+        written["paper"]["success"].as_f64(),
+    );
+    let diff = written["difference"]["success"].as_f64();
+    assert!(
+        matches!((ours, paper, diff), (Some(o), Some(p), Some(d)) if (o - p - d).abs() < 1e-12),
+        "{written}"
+    );
     assert!(
         summary["approach_first_100"].is_number()
             && summary["approach_last_20"].is_number()

@@ -107,6 +107,14 @@ impl Validate for ExperimentSpec {
                 self.protocol.labels.trap == (self.task.target == crate::task::TargetKind::Trap),
                 || "must be true exactly when task.target is \"trap\"".into(),
             );
+            // Relaxed success is "the environment rewarded the contact" (outcome.rs): its cone
+            // is the task's capture cone, or the count means something else.
+            let (relaxed, capture) = (self.protocol.labels.relaxed_cone_deg, self.task.capture_cone_deg);
+            v.require(
+                "labels.relaxed_cone_deg",
+                self.protocol.labels.trap || relaxed == capture,
+                || format!("must equal task.capture_cone_deg ({capture}), the cone within which the environment rewards a contact; got {relaxed}"),
+            );
         });
         v.nested("synthesis", |v| {
             let s = &self.synthesis;

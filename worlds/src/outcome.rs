@@ -466,26 +466,57 @@ mod tests {
         }
 
         proptest! {
-            /// What a user would state of the two countings: every strict success is a
-            /// relaxed one; a relaxed success is a food contact within the relaxed cone and
-            /// nothing else; traps have neither; as reported, only relaxed successes change.
+            /// What a user would state of the two countings, for any cones with
+            /// success ≤ relaxed: every strict success is a relaxed one; a relaxed success is
+            /// a food contact within the relaxed cone and nothing else; traps have neither;
+            /// as reported, only relaxed successes change label.
             #[test]
             fn relaxed_success_widens_strict_success_and_nothing_else(
                 trap in any::<bool>(),
+                success_cone_deg in 0.0..90.0f64,
+                widening_deg in 0.0..90.0f64,
                 ending in ending(),
                 track in proptest::collection::vec(sample(), 0..20),
             ) {
-                let rules = if trap { LabelRules::TRAP } else { LabelRules::MAZE };
+                let relaxed_cone_deg = success_cone_deg + widening_deg;
+                let base = if trap { LabelRules::TRAP } else { LabelRules::MAZE };
+                let rules = LabelRules { success_cone_deg, relaxed_cone_deg, ..base };
                 let o = label(&rules, &track, ending);
+                let contact = match ending {
+                    Ending::FoodContact { azimuth_deg } => Some(azimuth_deg.abs()),
+                    _ => None,
+                };
+                prop_assert_eq!(o.label == Label::Success, !trap && contact.is_some_and(|a| a <= success_cone_deg));
+                prop_assert_eq!(o.relaxed_success, !trap && contact.is_some_and(|a| a <= relaxed_cone_deg));
                 if o.label == Label::Success {
                     prop_assert!(o.relaxed_success);
                 }
-                let within = matches!(ending, Ending::FoodContact { azimuth_deg } if azimuth_deg.abs() <= 80.0);
-                prop_assert_eq!(o.relaxed_success, !trap && within);
                 if o.relaxed_success {
                     prop_assert_eq!(o.as_reported(), Label::Success);
                 } else {
                     prop_assert_eq!(o.as_reported(), o.label);
+                }
+            }
+
+            /// Over a battery: as reported, success is the relaxed rate, no other label grows,
+            /// and the labels still sum to one.
+            #[test]
+            fn reported_rates_move_relaxed_successes_only(
+                outcomes in proptest::collection::vec(
+                    (0..Label::ALL.len(), any::<bool>()).prop_map(|(i, relaxed)| Outcome {
+                        label: Label::ALL[i],
+                        relaxed_success: relaxed || Label::ALL[i] == Label::Success,
+                    }),
+                    1..50,
+                ),
+            ) {
+                let strict = rates(&outcomes);
+                let reported = reported_rates(&outcomes);
+                prop_assert!((reported["success"] - strict["relaxed_success"]).abs() < 1e-12);
+                let total: f64 = Label::ALL.iter().map(|l| reported[l.name()]).sum();
+                prop_assert!((total - 1.0).abs() < 1e-9);
+                for l in Label::ALL.iter().filter(|l| **l != Label::Success) {
+                    prop_assert!(reported[l.name()] <= strict[l.name()] + 1e-12);
                 }
             }
         }

@@ -64,6 +64,22 @@ fn a_bad_spec_names_the_file_key_and_reason() {
     let text = text.replace("time_limit_steps = 0", "time_limit_steps = 600\ntime_limit_s = 12");
     let err = ExperimentSpec::parse(&text, "box-maze.toml").unwrap_err().to_string();
     assert!(err.contains("time_limit_s"), "{err}");
+    // Relaxed success is the contacts the environment rewards: its cone is the task's.
+    let text = text
+        .replace("\ntime_limit_s = 12", "")
+        .replace("relaxed_cone_deg = 80.0", "relaxed_cone_deg = 60.0");
+    let err = ExperimentSpec::parse(&text, "box-maze.toml").unwrap_err().to_string();
+    assert!(
+        err.contains("protocol.labels.relaxed_cone_deg") && err.contains("capture_cone_deg (80)"),
+        "{err}"
+    );
+    // The old rule's key is refused, by name.
+    let text = text.replace(
+        "relaxed_cone_deg = 60.0",
+        "relaxed_distance_m = 0.4, relaxed_cone_deg = 80.0",
+    );
+    let err = ExperimentSpec::parse(&text, "box-maze.toml").unwrap_err().to_string();
+    assert!(err.contains("relaxed_distance_m"), "{err}");
 }
 
 #[test]
