@@ -15,8 +15,8 @@
 //! count: strict success, or a food contact within `relaxed_cone_deg`. (The rule "distance
 //! < 0.4 m and |azimuth| < 45°" that appears in those cells only cuts the amended episodes'
 //! records short; it selects nothing, and on a recorded track it can never hold: every
-//! recorded pose after the first is one the contact test saw, and a pose that near the food is
-//! a contact, which ends a test episode.)
+//! recorded pose after the first is one the contact test saw, and with the food's contact
+//! radius of 0.4 m a pose that near the food is a contact, which ends a test episode.)
 
 use brooks::spec::{Validate, Validator};
 use brooks::Pose;
@@ -101,8 +101,9 @@ pub struct LabelRules {
     pub intentional_cone_deg: f64,
     /// Relaxed success (the notebooks' post-hoc relabelling, see the module doc): a food
     /// contact with |azimuth| within this cone, the capture cone of the environment that
-    /// rewarded it (80° in the training env, 45° in the Monte Carlo env). Not below
-    /// `success_cone_deg`.
+    /// rewarded it (80° in the training env, 45° in the Monte Carlo env; an experiment spec
+    /// must give its task's `capture_cone_deg`). Not below `success_cone_deg`, so that every
+    /// strict success is a relaxed one.
     pub relaxed_cone_deg: f64,
 }
 
