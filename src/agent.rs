@@ -29,6 +29,8 @@ pub enum AssemblyError {
     },
     #[error("the step length must be positive and finite, got {0} s")]
     BadStep(f64),
+    #[error(transparent)]
+    Registry(#[from] crate::registry::RegistryError),
 }
 
 /// The random streams of one episode, derived from the agent's seed by name.

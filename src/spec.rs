@@ -230,6 +230,14 @@ pub struct RunSpec {
     pub episodes: u64,
 }
 
+impl RunSpec {
+    /// Seconds per step: the one place the step length is derived from the call rate, for
+    /// the world and the agent alike.
+    pub fn dt_s(&self) -> f64 {
+        crate::units::step_seconds(self.call_rate_hz)
+    }
+}
+
 impl Validate for RunSpec {
     fn validate(&self, v: &mut Validator) {
         v.nested("start", |v| self.start.validate(v));

@@ -28,20 +28,19 @@ impl Default for EchoRuleConfig {
     }
 }
 
-/// The echo-only rule arbiter over loops named `avoid` and `approach`.
+/// The echo-only rule arbiter over loops named `avoid` and `approach`, for any cue frame with
+/// an `onset_bin` cue (checked when the agent is assembled).
 #[derive(Clone, Debug)]
 pub struct EchoRule {
     config: EchoRuleConfig,
-    onset_cue: usize,
 }
 
+/// The cue the rule reads.
+const ONSET_CUE: &str = "onset_bin";
+
 impl EchoRule {
-    /// `None` if the cue frame has no `onset_bin`.
-    pub fn new<F: CueFrame>(config: EchoRuleConfig) -> Option<Self> {
-        Some(Self {
-            config,
-            onset_cue: F::index_of("onset_bin")?,
-        })
+    pub fn new(config: EchoRuleConfig) -> Self {
+        Self { config }
     }
 
     /// Bins loud in either ear from `onset`, until the first quiet bin.
@@ -56,7 +55,7 @@ impl<F: CueFrame> Arbiter<BinauralEnvelope, F> for EchoRule {
     fn decide(&mut self, input: &ArbiterInput<'_, BinauralEnvelope, F>, _rng: &mut Rng) -> Decision {
         let avoid = crate::loop_index(input.loop_names, "avoid").unwrap_or(0);
         let approach = crate::loop_index(input.loop_names, "approach").unwrap_or(avoid);
-        let onset = input.cues.value(self.onset_cue);
+        let onset = F::index_of(ONSET_CUE).map_or(f64::NAN, |i| input.cues.value(i));
         if !(onset.is_finite() && onset >= 0.0) || onset as usize >= self.config.max_onset_bin {
             return Decision::select(avoid, Reasons::rule("nothing-near"));
         }
@@ -73,6 +72,7 @@ impl<F: CueFrame> Arbiter<BinauralEnvelope, F> for EchoRule {
     }
 
     fn accepts(&self, loop_names: &[Cow<'static, str>]) -> Result<(), String> {
+        F::index_of(ONSET_CUE).ok_or_else(|| format!("needs a cue called `{ONSET_CUE}`"))?;
         for needed in ["avoid", "approach"] {
             crate::loop_index(loop_names, needed).ok_or_else(|| format!("needs a loop called `{needed}`"))?;
         }

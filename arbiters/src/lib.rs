@@ -9,7 +9,9 @@
 //! | [`Fusion`] | blends all proposals with utility weights (a `Fuse` decision) |
 //! | [`EchoRule`] | the echo-only bat baseline: approach an isolated short packet, else avoid |
 //! | [`Oracle`] | approach when the world's ground truth puts the food within hearing (privileged) |
-//! | [`Sen`] | the learned strategy-selection network: the loop with the highest Q-value |
+//!
+//! The learned strategy-selection network (the SEN) is the `brooks-sen` crate, so that these
+//! arbiters compile without a DQN stack.
 //!
 //! All implement [`brooks::Arbiter`]; the test kit's `check_arbiter` (and
 //! `check_subsumption` for [`Priority`]) holds them to the arbiter contract.
@@ -21,7 +23,6 @@ pub mod oracle;
 pub mod priority;
 pub mod random;
 pub mod rule;
-pub mod sen;
 
 pub use echo_rule::{EchoRule, EchoRuleConfig};
 pub use fixed::Fixed;
@@ -30,7 +31,6 @@ pub use oracle::{Oracle, OracleConfig};
 pub use priority::{Layer, Priority};
 pub use random::RandomChoice;
 pub use rule::{Comparison, Rule, RuleError, Threshold, ThresholdSpec};
-pub use sen::Sen;
 
 use std::borrow::Cow;
 

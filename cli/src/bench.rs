@@ -2,8 +2,9 @@
 //! synthesis, cochlea, cues, both loops, body and checks, random actions, resets included).
 //! For the medians of the hot paths, use the criterion benchmarks (`cargo bench`).
 
-use crate::bat::{self, BankSpec};
 use brooks::{Environment, SeedTree};
+use brooks_bat::training::{CurriculumEnv, Schedule};
+use brooks_bat::{assembly, experiments, BankSpec};
 use rand::Rng as _;
 use serde_json::json;
 use std::error::Error;
@@ -69,14 +70,14 @@ pub fn run(args: &BenchArgs) -> Result<(), Box<dyn Error>> {
 }
 
 fn env(a: &EnvArgs) -> Result<(), Box<dyn Error>> {
-    let spec = bat::load_experiment(&a.spec)?;
+    let spec = experiments::load(&a.spec)?;
     let bank = a.bank.open(a.seed)?;
     bank.warm()?;
-    let mut env = bat::training_env(&spec, bank.clone())?;
+    let mut env = assembly::training_env(&spec, bank.clone())?;
     let mut rng = SeedTree::new(a.seed).child("bench-actions").rng();
     let mut episode = 0u64;
     env.reset(episode)?;
-    let mut step = |env: &mut bat::TrainingEnv| -> Result<(), Box<dyn Error>> {
+    let mut step = |env: &mut assembly::TrainingEnv| -> Result<(), Box<dyn Error>> {
         let action = rng.gen_range(0..2usize);
         let t = env.step(&action)?;
         if t.terminated || t.truncated {
@@ -113,16 +114,16 @@ fn env(a: &EnvArgs) -> Result<(), Box<dyn Error>> {
 }
 
 fn train(a: &TrainBenchArgs) -> Result<(), Box<dyn Error>> {
-    use brooks_arbiters::sen::native::NativeBackend;
-    use brooks_arbiters::sen::network::{Backend, Net, Weights};
-    use brooks_arbiters::sen::train::Trainer;
-    let mut schedule = crate::train::load_schedule(&a.spec)?;
+    use brooks_sen::native::NativeBackend;
+    use brooks_sen::network::{Backend, Net, Weights};
+    use brooks_sen::train::Trainer;
+    let mut schedule = Schedule::load(&a.spec)?;
     schedule.spec.dqn.batch_size = a.batch;
     schedule.spec.dqn.replay_capacity = schedule.spec.dqn.replay_capacity.max(a.batch);
     let spec = schedule.spec.clone();
     let bank = BankSpec::Procedural.open(a.seed)?;
     bank.warm()?;
-    let make = || crate::train::CurriculumEnv::new(&schedule.phases, bank.clone());
+    let make = || CurriculumEnv::new(&schedule.phases, bank.clone());
     let weights = Weights::initial(&spec.architecture, SeedTree::new(a.seed).child("sen"));
     let backend = NativeBackend::new(weights.clone(), spec.dqn.adam);
     let dir = std::env::temp_dir().join(format!("brooks-bench-train-{}", std::process::id()));

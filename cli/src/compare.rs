@@ -1,9 +1,9 @@
 //! `brooks compare SPEC --arbiters sen,rule,…`: the same episodes (same seeds) under each
 //! arbiter, one table — the first question of a researcher swapping arbiters.
 
-use crate::bat::{self, ArbiterSpec, BankSpec, Choice};
-use crate::reproduce::rate_map;
-use brooks_worlds::battery::{run_battery, BatteryConfig};
+use brooks_bat::{assembly, battery, experiments, ArbiterChoice, BankSpec, PolicySource};
+use brooks_worlds::battery::BatteryConfig;
+use brooks_worlds::outcome::Rates;
 use serde_json::json;
 use std::error::Error;
 use std::fmt::Write as _;
@@ -14,7 +14,7 @@ use std::time::Instant;
 pub struct CompareArgs {
     /// Experiment spec.
     spec: PathBuf,
-    /// Arbiters: sen (needs a policy), rule, oracle, priority, fixed:avoid, fixed:approach, random.
+    /// Arbiters by registered name: sen, rule, oracle, priority, fixed:LOOP, random.
     #[arg(
         long,
         value_delimiter = ',',
@@ -26,7 +26,7 @@ pub struct CompareArgs {
     episodes: Option<u64>,
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Policy of `sen` (default: models/sen-default.safetensors).
+    /// Policy of `sen` (default: the committed policy).
     #[arg(long)]
     policy: Option<PathBuf>,
     #[arg(long, default_value = "procedural")]
@@ -42,8 +42,19 @@ pub struct CompareArgs {
 }
 
 pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
-    let spec = bat::load_experiment(&args.spec)?;
+    let spec = experiments::load(&args.spec)?;
     let bank = args.bank.open(args.bank_seed)?;
+    let registry = assembly::arbiters();
+    let policy = args.policy.clone().map(PolicySource::File);
+    // Resolve every name first, so that a typo fails before the first battery runs.
+    let choices = args
+        .arbiters
+        .iter()
+        .map(|name| {
+            let policy = (name == "sen").then_some(policy.as_ref()).flatten();
+            ArbiterChoice::new(&registry, Some(name), policy)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let config = BatteryConfig::new(args.episodes.unwrap_or(spec.run.episodes), args.seed);
     let columns = ["success", "relaxed_success", "collision", "miss", "bail", "wrong_way"];
     let mut table = String::new();
@@ -55,23 +66,22 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     let _ = writeln!(table, "| arbiter | {} | s |", columns.join(" | "));
     let _ = writeln!(table, "| --- |{} ---: |", " ---: |".repeat(columns.len()));
     let mut all = serde_json::Map::new();
-    for name in &args.arbiters {
-        let choice = if name == "sen" {
-            Choice::Policy(bat::load_sen(&args.policy.clone().unwrap_or_else(bat::default_policy))?)
-        } else {
-            Choice::Rule(name.parse::<ArbiterSpec>()?)
-        };
+    for choice in &choices {
         let t0 = Instant::now();
-        let report = run_battery(&spec, bank.clone(), || bat::agent(choice.build()), &config)?;
-        let rates = rate_map(&report);
-        let cells: Vec<String> = columns.iter().map(|c| format!("{:.1}", 100.0 * rates[*c])).collect();
+        let report = battery::run(&spec, bank.clone(), &registry, choice, &config)?;
+        let rates: Rates = report.rates();
+        let cells: Vec<String> = columns
+            .iter()
+            .map(|c| format!("{:.1}", 100.0 * rates.get(c).unwrap_or(0.0)))
+            .collect();
         let _ = writeln!(
             table,
-            "| {name} | {} | {:.1} |",
+            "| {} | {} | {:.1} |",
+            choice.name(),
             cells.join(" | "),
             t0.elapsed().as_secs_f64()
         );
-        all.insert(name.clone(), json!(rates));
+        all.insert(choice.name().to_string(), json!(rates));
     }
     print!("{table}");
     if let Some(path) = &args.out {

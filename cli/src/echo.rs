@@ -10,7 +10,7 @@
 //! Thin: the bank sources, the cochlea and the `.npy` format are `brooks_worlds`'; this file
 //! only parses, checks the user's numbers against the bank grid and prints.
 
-use crate::bat::BankSpec;
+use brooks_bat::BankSpec;
 use brooks_worlds::cochlea::{Cochlea, FULL_BINS};
 use brooks_worlds::echo_bank::layout::write_layout;
 use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};

@@ -20,7 +20,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a battery of an experiment (specs/experiments/*.toml) with a non-learned arbiter.
+    /// Run a battery of an experiment (specs/experiments/*.toml) with an arbiter chosen by name.
     Run(run::RunArgs),
     /// The paper's experiments: every battery with the SEN, results beside the paper's, figures.
     Reproduce(reproduce::ReproduceArgs),

@@ -1,7 +1,7 @@
 //! `brooks policy inspect FILE [--json]`: what a policy file says about itself, after its
 //! checks (shapes, actions, content hash) pass.
 
-use brooks_arbiters::sen::policy;
+use brooks_sen::policy;
 use serde_json::json;
 use std::error::Error;
 use std::path::PathBuf;

@@ -1,10 +1,10 @@
 //! `brooks replay TRACE.jsonl --episode K`: re-run one recorded episode from its seed and check
 //! that it reproduces the trace exactly, line for line.
 
-use crate::bat::{self, ArbiterSpec, BankSpec, Choice, RunLabel};
 use brooks::trace::{EpisodeHeader, TraceLine};
 use brooks::{run_episode, JsonlTrace, SeedTree};
-use brooks_worlds::echo_vr::EchoVr;
+use brooks_bat::experiments::{self, RunLabel};
+use brooks_bat::{assembly, ArbiterChoice, BankSpec, PolicySource};
 use std::error::Error;
 use std::path::PathBuf;
 
@@ -39,36 +39,35 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
         }
     }
     let header = header.ok_or_else(|| format!("{}: no episode {}", args.trace.display(), args.episode))?;
-    let label: RunLabel = serde_json::from_str(&header.label).map_err(|e| {
+    let label = RunLabel::parse(&header.label).map_err(|e| {
         format!(
             "{}: episode {} has no run label brooks can rebuild from ({e})",
             args.trace.display(),
             args.episode
         )
     })?;
-    let spec = bat::parse_experiment(&label.spec, &format!("{} (from the trace)", label.experiment))?;
-    let bank: BankSpec = label.bank.parse()?;
-    let bank = bank.open(label.bank_seed)?;
-    let choice = if label.arbiter == "sen" {
-        let path = args
-            .policy
-            .clone()
-            .or_else(|| label.policy.clone().map(PathBuf::from))
-            .ok_or("the trace names no policy; pass --policy")?;
-        if args.policy.is_none() && bat::policy_hash(&path) != label.policy_hash {
-            return Err(format!(
-                "{} is not the policy the trace was recorded with (content hash differs)",
-                path.display()
-            )
-            .into());
-        }
-        Choice::Policy(bat::load_sen(&path)?)
-    } else {
-        Choice::Rule(label.arbiter.parse::<ArbiterSpec>()?)
+    let spec = experiments::parse(&label.spec, &format!("{} (from the trace)", label.experiment))?;
+    let bank = label.bank.parse::<BankSpec>()?.open(label.bank_seed)?;
+    // The policy the trace names, unless the user gives another; the trace's must still be
+    // the one it was recorded with.
+    let policy = match (&args.policy, &label.policy) {
+        (Some(path), _) => Some(PolicySource::File(path.clone())),
+        (None, Some(recorded)) => Some(recorded.parse::<PolicySource>()?),
+        (None, None) => None,
     };
+    let registry = assembly::arbiters();
+    let choice = ArbiterChoice::new(&registry, Some(&label.arbiter), policy.as_ref())?;
+    let hash = choice.policy().map(|p| p.hash.clone());
+    if args.policy.is_none() && hash != label.policy_hash {
+        return Err(format!(
+            "{} is not the policy the trace was recorded with (content hash differs)",
+            label.policy.as_deref().unwrap_or("the default policy")
+        )
+        .into());
+    }
     let percepts = recorded.iter().any(|l| l.contains("\"percept\":"));
-    let mut agent = bat::agent(choice.build())?;
-    let mut world = EchoVr::new(&spec, bank);
+    let mut agent = assembly::agent(&spec, choice.build(&registry)?)?;
+    let mut world = assembly::world(&spec, bank);
     let mut trace = JsonlTrace::new(Vec::new()).with_percepts(percepts);
     run_episode(
         &mut agent,

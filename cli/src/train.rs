@@ -2,22 +2,16 @@
 //! training (REFERENCE_MODEL §6) on the EchoVR training environment, with checkpoints,
 //! metrics and the final policy file in DIR.
 
-use crate::bat::{self, BankSpec, TrainingEnv};
-use brooks::{EnvError, Environment, Transition};
-use brooks_arbiters::sen::config::{BackendKind, TrainingSpec};
-use brooks_arbiters::sen::native::NativeBackend;
-use brooks_arbiters::sen::network::{Backend, Net, Weights};
-use brooks_arbiters::sen::policy::{self, PolicyMeta};
-use brooks_arbiters::sen::train::{Curriculum, Evaluation, Observer, Trainer};
-use brooks_worlds::echo_bank::EchoBank;
-use brooks_worlds::echo_vr::EchoInfo;
-use brooks_worlds::experiment::ExperimentSpec;
+use brooks_bat::training::{CurriculumEnv, Schedule};
+use brooks_bat::{assembly, BankSpec};
+use brooks_sen::network::{Net, Weights};
+use brooks_sen::policy::{self, PolicyMeta};
+use brooks_sen::train::{Evaluation, Observer, Trainer};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeMap;
 use std::error::Error;
 use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::path::PathBuf;
 
 #[derive(clap::Args)]
 pub struct TrainArgs {
@@ -43,75 +37,6 @@ pub struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
-}
-
-/// The training spec and the experiments of its phases, validated.
-pub struct Schedule {
-    pub spec: TrainingSpec,
-    pub text: String,
-    pub phases: Vec<ExperimentSpec>,
-}
-
-/// Load a training spec and every experiment it names (relative to its folder).
-pub fn load_schedule(path: &Path) -> Result<Schedule, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let spec: TrainingSpec = brooks::spec::parse(&text, &path.display().to_string()).map_err(|e| e.to_string())?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let phases = spec
-        .phases
-        .iter()
-        .map(|p| bat::load_experiment(&dir.join(&p.experiment)))
-        .collect::<Result<Vec<_>, _>>()?;
-    if let Some(first) = phases.first() {
-        if let Some(other) = phases.iter().find(|p| p.arena != first.arena) {
-            return Err(format!(
-                "{}: phase `{}` changes the arena; a curriculum switches tasks within one arena",
-                path.display(),
-                other.name
-            ));
-        }
-    }
-    Ok(Schedule { spec, text, phases })
-}
-
-/// The training environment moved through the curriculum's phases.
-pub struct CurriculumEnv {
-    env: TrainingEnv,
-    phases: Vec<ExperimentSpec>,
-}
-
-impl CurriculumEnv {
-    pub fn new(phases: &[ExperimentSpec], bank: Arc<EchoBank>) -> Result<Self, Box<dyn Error>> {
-        let first = phases.first().ok_or("a training spec needs at least one phase")?;
-        Ok(Self {
-            env: bat::training_env(first, bank)?,
-            phases: phases.to_vec(),
-        })
-    }
-}
-
-impl Environment for CurriculumEnv {
-    type Observation = brooks::BinauralEnvelope;
-    type Action = usize;
-    type Info = EchoInfo;
-
-    fn reset(&mut self, seed: u64) -> Result<(&Self::Observation, EchoInfo), EnvError> {
-        self.env.reset(seed)
-    }
-    fn step(&mut self, action: &usize) -> Result<Transition<'_, Self::Observation, EchoInfo>, EnvError> {
-        self.env.step(action)
-    }
-    fn observation(&self) -> &Self::Observation {
-        self.env.observation()
-    }
-}
-
-impl Curriculum for CurriculumEnv {
-    fn set_phase(&mut self, phase: usize) {
-        if let Some(p) = self.phases.get(phase) {
-            self.env.world_mut().set_task(&p.task, &p.run.start);
-        }
-    }
 }
 
 /// Progress bar and metrics log.
@@ -142,27 +67,8 @@ impl Observer for Progress {
     }
 }
 
-/// Build the backend the spec asks for.
-fn backend(spec: &TrainingSpec, weights: Weights) -> Result<Box<dyn Backend>, String> {
-    match spec.backend {
-        BackendKind::Native => Ok(Box::new(NativeBackend::new(weights, spec.dqn.adam))),
-        BackendKind::Dfdx => {
-            #[cfg(feature = "dfdx")]
-            {
-                brooks_arbiters::sen::dfdx_backend::DfdxBackend::new(weights, spec.dqn.adam)
-                    .map(|b| Box::new(b) as Box<dyn Backend>)
-                    .ok_or_else(|| "the dfdx backend runs the faithful architecture only".to_string())
-            }
-            #[cfg(not(feature = "dfdx"))]
-            {
-                Err("this build has no dfdx backend (feature `dfdx` of brooks-cli)".to_string())
-            }
-        }
-    }
-}
-
 pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
-    let schedule = load_schedule(&args.spec)?;
+    let schedule = Schedule::load(&args.spec)?;
     let spec = schedule.spec.clone();
     let bank = args.bank.open(args.bank_seed)?;
     bank.warm()?;
@@ -171,7 +77,7 @@ pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let checkpoints = args.out.join("checkpoint");
     let initial = Weights::initial(&spec.architecture, brooks::SeedTree::new(args.seed).child("sen"));
-    let backend = backend(&spec, initial)?;
+    let backend = schedule.backend(initial)?;
     let mut trainer = match &args.resume {
         Some(dir) => Trainer::resume(
             spec.clone(),
@@ -226,7 +132,7 @@ pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
     notes.insert("bank".to_string(), args.bank.to_string());
     let meta = PolicyMeta {
         architecture: spec.architecture.clone(),
-        actions: bat::loops().iter().map(|l| l.name().into_owned()).collect(),
+        actions: assembly::loop_names().into_iter().map(|n| n.into_owned()).collect(),
         observation: policy::bat_observation(),
         training_spec: schedule.text,
         seed: args.seed,

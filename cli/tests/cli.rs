@@ -116,8 +116,14 @@ fn run_writes_a_trace_and_refuses_unknown_arbiters() {
         2
     );
     assert_eq!(text.lines().filter(|l| l.starts_with("{\"type\":\"end\"")).count(), 2);
-    let bad = brooks().args(["run", spec, "--arbiter", "sen"]).output().unwrap();
-    assert_eq!(bad.status.code(), Some(2));
+    // An unknown arbiter is refused before any episode runs, naming the registered ones.
+    let bad = brooks().args(["run", spec, "--arbiter", "sne"]).output().unwrap();
+    assert_eq!(bad.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        stderr.contains("unknown arbiter `sne`") && stderr.contains("fixed, oracle, priority, random, rule, sen"),
+        "{stderr}"
+    );
     let missing = brooks().args(["run", "nope.toml"]).output().unwrap();
     assert_eq!(missing.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("nope.toml"));

@@ -91,11 +91,13 @@ fn reproduce_writes_results_figures_and_traces_and_shards_merge_to_the_same_resu
         matches!((ours, paper, diff), (Some(o), Some(p), Some(d)) if (o - p - d).abs() < 1e-12),
         "{written}"
     );
-    assert!(
-        summary["approach_first_100"].is_number()
-            && summary["approach_last_20"].is_number()
-            && summary["seconds"].is_number()
-    );
+    // Loop shares by loop name, every loop of the bat.
+    for window in ["loop_share_first_100", "loop_share_last_20"] {
+        let shares = &summary[window];
+        let total: f64 = ["avoid", "approach"].iter().map(|l| shares[*l].as_f64().unwrap_or(f64::NAN)).sum();
+        assert!((total - 1.0).abs() < 1e-9, "{window}: {shares}");
+    }
+    assert!(summary["seconds"].is_number());
     for f in [
         "heat-map-approach.png",
         "heat-map-confident.svg",

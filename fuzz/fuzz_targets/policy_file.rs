@@ -2,8 +2,8 @@
 //! error, never a panic; what is accepted round-trips.
 #![no_main]
 
-use brooks_arbiters::sen::policy;
-use brooks_arbiters::sen::replay::Replay;
+use brooks_sen::policy;
+use brooks_sen::replay::Replay;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -9,7 +9,6 @@ use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoVr;
 use brooks_worlds::experiment::ExperimentSpec;
-use brooks_worlds::synthesis::windows::span_of;
 use brooks_worlds::synthesis::{EchoSynth, SynthConfig};
 use brooks_worlds::waveform::BinauralWaveform;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
@@ -26,10 +25,9 @@ fn spec() -> ExperimentSpec {
 }
 
 fn bench(c: &mut Criterion) {
-    let bank = Arc::new(EchoBank::new(
-        Box::new(ProceduralSource::new(ProceduralConfig::default())),
-        span_of,
-    ));
+    let bank = Arc::new(EchoBank::new(Box::new(ProceduralSource::new(
+        ProceduralConfig::default(),
+    ))));
     let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
     let world = EchoVr::new(&spec(), bank.clone());
     let mut env = SelectionEnv::new(world, Cochlea::default(), EchoCueExtractor::default(), loops, 0.02).expect("env");

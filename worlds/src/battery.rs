@@ -7,10 +7,9 @@
 //! the first `episodes` acceptable attempts in index order.
 
 use crate::cochlea::Cochlea;
-use crate::echo_bank::EchoBank;
 use crate::echo_vr::{EchoInfo, EchoVr};
 use crate::experiment::ExperimentSpec;
-use crate::outcome::{self, Ending, Outcome, TrackSample};
+use crate::outcome::{self, Ending, Outcome, Rates, TrackSample};
 use brooks::trace::{EpisodeEnd, StepRecord, TraceError};
 use brooks::{
     run_episode, Agent, Arbiter, AssemblyError, BinauralEnvelope, Choice, CueExtractor, EpisodeError, Event,
@@ -18,8 +17,6 @@ use brooks::{
 };
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
-use std::sync::Arc;
 use thiserror::Error;
 
 #[derive(Debug, Error)]
@@ -106,6 +103,9 @@ pub struct BatteryReport {
     pub shard: (u64, u64),
     /// Episodes the battery keeps in all.
     pub wanted: u64,
+    /// The agent's loop names: what the indices of [`EpisodeResult::selections`] name.
+    #[serde(default)]
+    pub loops: Vec<String>,
     pub episodes: Vec<EpisodeResult>,
     /// JSON Lines of the traced episodes, in order.
     #[serde(skip)]
@@ -117,8 +117,14 @@ impl BatteryReport {
         self.episodes.iter().map(|e| e.outcome).collect()
     }
 
-    pub fn rates(&self) -> BTreeMap<&'static str, f64> {
+    /// The rates, labels counted strictly.
+    pub fn rates(&self) -> Rates {
         outcome::rates(&self.outcomes())
+    }
+
+    /// The rates counted as the paper reports them ([`outcome::reported_rates`]).
+    pub fn reported_rates(&self) -> Rates {
+        outcome::reported_rates(&self.outcomes())
     }
 }
 
@@ -175,10 +181,11 @@ impl<F> TraceSink<BinauralEnvelope, F, EchoInfo> for Collector {
     }
 }
 
-/// Run a battery. `make_agent` builds one agent per worker; each episode resets it.
-pub fn run_battery<X, A, M>(
+/// Run a battery. `make_world` and `make_agent` build one world and one agent per worker;
+/// each episode resets them.
+pub fn run_battery<X, A, W, M>(
     spec: &ExperimentSpec,
-    bank: Arc<EchoBank>,
+    make_world: W,
     make_agent: M,
     config: &BatteryConfig,
 ) -> Result<BatteryReport, BatteryError>
@@ -186,9 +193,10 @@ where
     X: CueExtractor<BinauralEnvelope> + Send,
     X::Frame: Serialize + Send,
     A: Arbiter<BinauralEnvelope, X::Frame> + Send,
+    W: Fn() -> EchoVr + Sync,
     M: Fn() -> Result<Agent<Cochlea, X, A>, AssemblyError> + Sync,
 {
-    run_battery_with_progress(spec, bank, make_agent, config, &|_| {})
+    run_battery_with_progress(spec, make_world, make_agent, config, &|_| {})
 }
 
 /// Episodes this shard must keep so that, merged with the others, the first `wanted`
@@ -203,9 +211,9 @@ fn shard_target(wanted: u64, shards: u64, discards: bool) -> u64 {
 }
 
 /// [`run_battery`], calling `progress` with the number of kept episodes as they accrue.
-pub fn run_battery_with_progress<X, A, M>(
+pub fn run_battery_with_progress<X, A, W, M>(
     spec: &ExperimentSpec,
-    bank: Arc<EchoBank>,
+    make_world: W,
     make_agent: M,
     config: &BatteryConfig,
     progress: &(dyn Fn(u64) + Sync),
@@ -214,9 +222,11 @@ where
     X: CueExtractor<BinauralEnvelope> + Send,
     X::Frame: Serialize + Send,
     A: Arbiter<BinauralEnvelope, X::Frame> + Send,
+    W: Fn() -> EchoVr + Sync,
     M: Fn() -> Result<Agent<Cochlea, X, A>, AssemblyError> + Sync,
 {
-    make_agent()?; // fail early on an assembly error
+    // Fail early on an assembly error; the first agent names the loops.
+    let loops = brooks::trace::loop_names(make_agent()?.loop_names());
     let root = SeedTree::new(config.seed).child("episode");
     let (shard, shards) = (config.shard.0, config.shard.1.max(1));
     let wanted = config.episodes;
@@ -258,7 +268,7 @@ where
         let results: Vec<Result<Option<Kept>, BatteryError>> = indices
             .par_iter()
             .map_init(
-                || (make_agent(), EchoVr::new(spec, bank.clone())),
+                || (make_agent(), make_world()),
                 |(agent, world), &k| {
                     let agent = agent.as_mut().map_err(|e| BatteryError::Assembly(e.clone()))?;
                     run_one(
@@ -309,6 +319,7 @@ where
         reached: next,
         shard: (shard, shards),
         wanted,
+        loops,
         episodes,
         traces,
     })
@@ -324,8 +335,9 @@ impl BatteryReport {
             return Err("no shard to merge".into());
         };
         let (experiment, shards, wanted) = (first.experiment.clone(), first.shard.1, first.wanted);
+        let loops = first.loops.clone();
         for (k, p) in parts.iter().enumerate() {
-            if p.experiment != experiment || p.shard.1 != shards || p.wanted != wanted {
+            if p.experiment != experiment || p.shard.1 != shards || p.wanted != wanted || p.loops != loops {
                 return Err(format!(
                     "shard {}/{} of {} does not belong with shard 0/{shards} of {experiment}",
                     p.shard.0, p.shard.1, p.experiment
@@ -362,6 +374,7 @@ impl BatteryReport {
             reached: attempts,
             shard: (0, 1),
             wanted,
+            loops,
             episodes,
             traces,
         })

@@ -117,6 +117,12 @@ impl Cochlea {
         &self.config
     }
 
+    /// Samples of a recording the percept depends on: its bins' blocks. Every stage is
+    /// causal, so a world may stop synthesising there.
+    pub fn samples_read(&self) -> usize {
+        self.config.bins.min(FULL_BINS) * self.config.block_samples
+    }
+
     /// Raw block means (before the quiet threshold) of both ears over the first
     /// `left_out.len()` bins. Only the samples those bins cover are processed: the filters
     /// are causal, so later samples cannot change them.

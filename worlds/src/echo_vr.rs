@@ -120,7 +120,7 @@ impl EchoVr {
             task: spec.task.clone(),
             start: spec.run.start,
             boundaries: spec.protocol.boundaries.clone(),
-            dt_s: 1.0 / spec.run.call_rate_hz,
+            dt_s: spec.run.dt_s(),
             body: BodyModel::from_spec(&spec.run.body),
             synth: EchoSynth::new(bank, spec.synthesis),
             objects,

@@ -2,12 +2,13 @@
 //! synthesis settings. Read with serde, unknown keys refused, values validated on load.
 
 use crate::arena::ArenaKind;
-use crate::outcome::LabelRules;
+use crate::outcome::{LabelRules, Rates};
 use crate::synthesis::SynthConfig;
 use crate::task::TaskSpec;
 use brooks::spec::{RunSpec, Validate, Validator};
 use brooks::Pose;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// A test boundary: the episode ends when ALL of its conditions hold at the new pose.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -68,6 +69,52 @@ pub struct Protocol {
     pub successes_only: bool,
 }
 
+/// What the paper reports for an experiment (Nguyen & Vanderelst, SSCI 2022), for a
+/// reproduction to set beside its own results. Kept in the experiment's file, so that the
+/// protocol and the figures it is compared with are read together.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperFigures {
+    /// Where in the paper the figures are printed.
+    #[serde(default)]
+    pub source: String,
+    /// Outcome rates as fractions, keyed as [`Rates::KEYS`]; the ones the paper gives.
+    #[serde(default)]
+    pub rates: BTreeMap<String, f64>,
+    /// Fraction of the first 100 steps of successful episodes that each named loop drove.
+    #[serde(default)]
+    pub loop_share_first_100: BTreeMap<String, f64>,
+    /// Fraction of the last 20 steps of successful episodes that each named loop drove.
+    #[serde(default)]
+    pub loop_share_last_20: BTreeMap<String, f64>,
+}
+
+impl PaperFigures {
+    /// The paper's rate for a key, if it gives one.
+    pub fn rate(&self, key: &str) -> Option<f64> {
+        self.rates.get(key).copied()
+    }
+}
+
+impl Validate for PaperFigures {
+    fn validate(&self, v: &mut Validator) {
+        for (key, value) in &self.rates {
+            v.require(&format!("rates.{key}"), Rates::KEYS.contains(&key.as_str()), || {
+                format!("is not a rate; the rates are {}", Rates::KEYS.join(", "))
+            });
+            v.within(&format!("rates.{key}"), *value, 0.0, 1.0);
+        }
+        for (table, shares) in [
+            ("loop_share_first_100", &self.loop_share_first_100),
+            ("loop_share_last_20", &self.loop_share_last_20),
+        ] {
+            for (name, value) in shares {
+                v.within(&format!("{table}.{name}"), *value, 0.0, 1.0);
+            }
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExperimentSpec {
@@ -80,6 +127,9 @@ pub struct ExperimentSpec {
     pub protocol: Protocol,
     #[serde(default)]
     pub synthesis: SynthConfig,
+    /// The paper's figures for this experiment, when it reports any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paper: Option<PaperFigures>,
 }
 
 impl Validate for ExperimentSpec {
@@ -116,6 +166,9 @@ impl Validate for ExperimentSpec {
                 || format!("must equal task.capture_cone_deg ({capture}), the cone within which the environment rewards a contact; got {relaxed}"),
             );
         });
+        if let Some(paper) = &self.paper {
+            v.nested("paper", |v| paper.validate(v));
+        }
         v.nested("synthesis", |v| {
             let s = &self.synthesis;
             v.within("view.range_m", s.view.range_m, 0.0, 100.0);

@@ -21,7 +21,6 @@
 use brooks::spec::{Validate, Validator};
 use brooks::Pose;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 
 /// The label of one episode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
@@ -221,37 +220,89 @@ pub fn label(rules: &LabelRules, track: &[TrackSample], ending: Ending) -> Outco
     }
 }
 
-/// Rates of a battery, keyed as the CLI's `--json` line: every (strict) label, `collision`
-/// (both kinds) and `relaxed_success`.
-pub fn rates(outcomes: &[Outcome]) -> BTreeMap<&'static str, f64> {
-    let mut out = label_rates(outcomes, |o| o.label);
-    let n = outcomes.len().max(1) as f64;
-    out.insert(
+/// The rates of a battery: the fraction of its episodes with each label, `collision` for both
+/// kinds together, and `relaxed_success` (see the module doc). The serde names are the keys of
+/// `brooks run --json` and of `results.json`; [`Rates::KEYS`] lists them in that order.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rates {
+    pub success: f64,
+    pub relaxed_success: f64,
+    pub collision: f64,
+    pub collision_accidental: f64,
+    pub collision_intentional: f64,
+    pub miss: f64,
+    pub bail: f64,
+    pub wrong_way: f64,
+}
+
+impl Rates {
+    /// The keys, in the order tables print them (a test holds them to the serde names).
+    pub const KEYS: [&'static str; 8] = [
+        "success",
         "relaxed_success",
-        outcomes.iter().filter(|o| o.relaxed_success).count() as f64 / n,
-    );
-    out
+        "collision",
+        "collision_accidental",
+        "collision_intentional",
+        "miss",
+        "bail",
+        "wrong_way",
+    ];
+
+    /// The rate of a key of [`Rates::KEYS`].
+    pub fn get(&self, key: &str) -> Option<f64> {
+        Some(match key {
+            "success" => self.success,
+            "relaxed_success" => self.relaxed_success,
+            "collision" => self.collision,
+            "collision_accidental" => self.collision_accidental,
+            "collision_intentional" => self.collision_intentional,
+            "miss" => self.miss,
+            "bail" => self.bail,
+            "wrong_way" => self.wrong_way,
+            _ => return None,
+        })
+    }
+
+    /// (key, rate) in the order of [`Rates::KEYS`].
+    pub fn entries(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
+        Self::KEYS.iter().map(|k| (*k, self.get(k).unwrap_or(0.0)))
+    }
+
+    /// The rate of one label.
+    pub fn of(&self, label: Label) -> f64 {
+        self.get(label.name()).unwrap_or(0.0)
+    }
+
+    /// Count `outcomes` with `label` choosing each episode's label (strict or as reported).
+    fn count(outcomes: &[Outcome], label: fn(&Outcome) -> Label) -> Self {
+        let n = outcomes.len().max(1) as f64;
+        let share = |f: &dyn Fn(&Outcome) -> bool| outcomes.iter().filter(|o| f(o)).count() as f64 / n;
+        let is = |l: Label| move |o: &Outcome| label(o) == l;
+        Self {
+            success: share(&is(Label::Success)),
+            relaxed_success: share(&|o| o.relaxed_success),
+            collision: share(&|o| matches!(label(o), Label::CollisionAccidental | Label::CollisionIntentional)),
+            collision_accidental: share(&is(Label::CollisionAccidental)),
+            collision_intentional: share(&is(Label::CollisionIntentional)),
+            miss: share(&is(Label::Miss)),
+            bail: share(&is(Label::Bail)),
+            wrong_way: share(&is(Label::WrongWay)),
+        }
+    }
+}
+
+/// Rates of a battery, labels counted strictly (the test script's count).
+pub fn rates(outcomes: &[Outcome]) -> Rates {
+    Rates::count(outcomes, |o| o.label)
 }
 
 /// The same labels counted as the paper reports them ([`Outcome::as_reported`]): the rates
 /// to set beside the paper's (its success, miss, bail and wrong-way sum to 100 % after the
-/// relabelling).
-pub fn reported_rates(outcomes: &[Outcome]) -> BTreeMap<&'static str, f64> {
-    label_rates(outcomes, |o| o.as_reported())
-}
-
-fn label_rates(outcomes: &[Outcome], label: impl Fn(&Outcome) -> Label) -> BTreeMap<&'static str, f64> {
-    let n = outcomes.len().max(1) as f64;
-    let count = |f: &dyn Fn(Label) -> bool| outcomes.iter().filter(|o| f(label(o))).count() as f64 / n;
-    let mut out = BTreeMap::new();
-    for l in Label::ALL {
-        out.insert(l.name(), count(&|x| x == l));
-    }
-    out.insert(
-        "collision",
-        count(&|x| matches!(x, Label::CollisionAccidental | Label::CollisionIntentional)),
-    );
-    out
+/// relabelling). `relaxed_success` is the same figure in both countings, and equals the
+/// success counted this way.
+pub fn reported_rates(outcomes: &[Outcome]) -> Rates {
+    Rates::count(outcomes, Outcome::as_reported)
 }
 
 #[cfg(test)]
@@ -432,18 +483,44 @@ mod tests {
             },
         ];
         let r = rates(&outcomes);
-        let total: f64 = Label::ALL.iter().map(|l| r[l.name()]).sum();
+        let total: f64 = Label::ALL.iter().map(|l| r.of(*l)).sum();
         assert!((total - 1.0).abs() < 1e-12);
-        assert_eq!(r["collision"], 0.25);
-        assert_eq!(r["relaxed_success"], 0.5);
+        assert_eq!(r.collision, 0.25);
+        assert_eq!(r.relaxed_success, 0.5);
         // As reported, the relaxed miss is a success and the labels still sum to one.
         let reported = reported_rates(&outcomes);
-        let total: f64 = Label::ALL.iter().map(|l| reported[l.name()]).sum();
+        let total: f64 = Label::ALL.iter().map(|l| reported.of(*l)).sum();
         assert!((total - 1.0).abs() < 1e-12);
-        assert_eq!(reported["success"], 0.5);
-        assert_eq!(reported["miss"], 0.0);
-        assert_eq!(reported["collision"], 0.25);
-        assert!(!reported.contains_key("relaxed_success"));
+        assert_eq!(reported.success, 0.5);
+        assert_eq!(reported.miss, 0.0);
+        assert_eq!(reported.collision, 0.25);
+        assert_eq!(reported.relaxed_success, reported.success);
+    }
+
+    #[test]
+    fn the_rate_keys_are_the_serde_names_in_order() {
+        let r = Rates {
+            success: 1.0,
+            relaxed_success: 2.0,
+            collision: 3.0,
+            collision_accidental: 4.0,
+            collision_intentional: 5.0,
+            miss: 6.0,
+            bail: 7.0,
+            wrong_way: 8.0,
+        };
+        let json = serde_json::to_value(r).unwrap();
+        let keys: Vec<&str> = json.as_object().unwrap().keys().map(String::as_str).collect();
+        let mut sorted = Rates::KEYS.to_vec();
+        sorted.sort_unstable();
+        assert_eq!(keys, sorted);
+        for (i, (key, value)) in r.entries().enumerate() {
+            assert_eq!(json[key], value);
+            assert_eq!(value, (i + 1) as f64);
+        }
+        for label in Label::ALL {
+            assert!(r.get(label.name()).is_some(), "{label:?}");
+        }
     }
 
     mod properties {
@@ -513,11 +590,11 @@ mod tests {
             ) {
                 let strict = rates(&outcomes);
                 let reported = reported_rates(&outcomes);
-                prop_assert!((reported["success"] - strict["relaxed_success"]).abs() < 1e-12);
-                let total: f64 = Label::ALL.iter().map(|l| reported[l.name()]).sum();
+                prop_assert!((reported.success - strict.relaxed_success).abs() < 1e-12);
+                let total: f64 = Label::ALL.iter().map(|l| reported.of(*l)).sum();
                 prop_assert!((total - 1.0).abs() < 1e-9);
                 for l in Label::ALL.iter().filter(|l| **l != Label::Success) {
-                    prop_assert!(reported[l.name()] <= strict[l.name()] + 1e-12);
+                    prop_assert!(reported.of(*l) <= strict.of(*l) + 1e-12);
                 }
             }
         }

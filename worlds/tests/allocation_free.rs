@@ -8,7 +8,6 @@ use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoVr;
 use brooks_worlds::experiment::ExperimentSpec;
-use brooks_worlds::synthesis::windows::span_of;
 use rand::Rng as _;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -52,10 +51,9 @@ static ALLOCATOR: Counting = Counting;
 fn a_warm_training_env_step_allocates_nothing() {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/foraging.toml");
     let spec = ExperimentSpec::load(&path).unwrap();
-    let bank = Arc::new(EchoBank::new(
-        Box::new(ProceduralSource::new(ProceduralConfig::default())),
-        span_of,
-    ));
+    let bank = Arc::new(EchoBank::new(Box::new(ProceduralSource::new(
+        ProceduralConfig::default(),
+    ))));
     // Every cell rendered first: the lazy bank allocates a cell the first time it is heard.
     bank.warm().unwrap();
     let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];

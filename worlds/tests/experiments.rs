@@ -8,8 +8,8 @@ use brooks_worlds::battery::{run_battery, BatteryConfig};
 use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
 use brooks_worlds::echo_bank::EchoBank;
+use brooks_worlds::echo_vr::EchoVr;
 use brooks_worlds::experiment::ExperimentSpec;
-use brooks_worlds::synthesis::windows::span_of;
 use std::path::PathBuf;
 use std::sync::Arc;
 
@@ -21,10 +21,9 @@ fn spec(name: &str) -> ExperimentSpec {
 }
 
 fn bank() -> Arc<EchoBank> {
-    Arc::new(EchoBank::new(
-        Box::new(ProceduralSource::new(ProceduralConfig::default())),
-        span_of,
-    ))
+    Arc::new(EchoBank::new(Box::new(ProceduralSource::new(
+        ProceduralConfig::default(),
+    ))))
 }
 
 type Arb = Box<dyn brooks::Arbiter<BinauralEnvelope, EchoCues> + Send>;
@@ -90,8 +89,9 @@ fn a_box_maze_battery_runs_and_does_not_depend_on_the_thread_count() {
     let make = || agent(Box::new(Oracle::default()));
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-    let a = one.install(|| run_battery(&spec, bank.clone(), make, &config)).unwrap();
-    let b = two.install(|| run_battery(&spec, bank.clone(), make, &config)).unwrap();
+    let world = || EchoVr::new(&spec, bank.clone());
+    let a = one.install(|| run_battery(&spec, world, make, &config)).unwrap();
+    let b = two.install(|| run_battery(&spec, world, make, &config)).unwrap();
     assert_eq!(a.episodes, b.episodes);
     assert_eq!(a.episodes.len(), 6);
     let rates = a.rates();
@@ -103,8 +103,8 @@ fn a_box_maze_battery_runs_and_does_not_depend_on_the_thread_count() {
     // The echo-only rule runs too.
     let rule = run_battery(
         &spec,
-        bank,
-        || agent(Box::new(EchoRule::new::<EchoCues>(EchoRuleConfig::default()).unwrap())),
+        world,
+        || agent(Box::new(EchoRule::new(EchoRuleConfig::default()))),
         &config,
     )
     .unwrap();

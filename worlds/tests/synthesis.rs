@@ -7,7 +7,6 @@ use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
 use brooks_worlds::echo_bank::{CellId, Ear, EchoBank, EchoClass};
 use brooks_worlds::experiment::ExperimentSpec;
-use brooks_worlds::synthesis::windows::span_of;
 use brooks_worlds::synthesis::{EchoSynth, Object, SynthConfig};
 use brooks_worlds::waveform::BinauralWaveform;
 use std::path::PathBuf;
@@ -16,10 +15,9 @@ use std::sync::{Arc, OnceLock};
 fn bank() -> Arc<EchoBank> {
     static BANK: OnceLock<Arc<EchoBank>> = OnceLock::new();
     BANK.get_or_init(|| {
-        Arc::new(EchoBank::new(
-            Box::new(ProceduralSource::new(ProceduralConfig::default())),
-            span_of,
-        ))
+        Arc::new(EchoBank::new(Box::new(ProceduralSource::new(
+            ProceduralConfig::default(),
+        ))))
     })
     .clone()
 }

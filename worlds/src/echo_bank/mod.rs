@@ -294,7 +294,15 @@ pub struct EchoBank {
 }
 
 impl EchoBank {
-    pub fn new(source: Box<dyn EchoSource>, span: SpanOf) -> Self {
+    /// A bank for echo synthesis: each cell keeps the samples its class's windows read
+    /// ([`crate::synthesis::windows::span_of`]).
+    pub fn new(source: Box<dyn EchoSource>) -> Self {
+        Self::with_span(source, crate::synthesis::windows::span_of)
+    }
+
+    /// A bank whose cells keep the samples `span` gives (for a reader other than the
+    /// synthesiser).
+    pub fn with_span(source: Box<dyn EchoSource>, span: SpanOf) -> Self {
         let n = source.grid().len();
         Self {
             source,

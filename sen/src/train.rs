@@ -8,10 +8,10 @@
 //! for each reset; time-outs end the bootstrap. Options (ε decay, Huber, target period and τ,
 //! batch size, Double DQN, dueling head) are named fields of the spec.
 
-use super::checkpoint::{self, EpisodeProgress, TrainerState};
-use super::config::TrainingSpec;
-use super::network::{Backend, Net};
-use super::replay::{Batch, Replay};
+use crate::checkpoint::{self, EpisodeProgress, TrainerState};
+use crate::config::TrainingSpec;
+use crate::network::{Backend, Net};
+use crate::replay::{Batch, Replay};
 use brooks::{EnvError, Environment, Features, SeedTree};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
@@ -423,10 +423,10 @@ where
 
 #[cfg(test)]
 mod tests {
-    use super::super::config::{BackendKind, DqnConfig, EvaluationConfig, Exploration, Phase, TrainingSpec};
-    use super::super::native::NativeBackend;
-    use super::super::network::{AdamConfig, Architecture, Loss, Weights};
     use super::*;
+    use crate::config::{BackendKind, DqnConfig, EvaluationConfig, Exploration, Phase, TrainingSpec};
+    use crate::native::NativeBackend;
+    use crate::network::{AdamConfig, Architecture, Loss, Weights};
     use brooks::{EnvError, Transition};
 
     /// A corridor of 6 cells: action 1 steps right, action 0 left; cell 5 pays +2 and ends
@@ -547,6 +547,7 @@ mod tests {
                 experiment: "-".into(),
                 iterations: None,
             }],
+            paper: None,
         }
     }
 

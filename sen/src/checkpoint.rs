@@ -8,8 +8,8 @@
 //! resuming re-steps a fresh environment through them. The environment contract (equal seeds
 //! and actions give bit-identical steps, `testkit::check_env`) makes that exact.
 
-use super::network::{Architecture, OptimizerState, Weights};
-use super::replay::Replay;
+use crate::network::{Architecture, OptimizerState, Weights};
+use crate::replay::Replay;
 use brooks::Rng;
 use serde::{Deserialize, Serialize};
 use std::io::Write;

@@ -2,7 +2,7 @@
 //! Defaults are the faithful values of REFERENCE_MODEL §6; every improvement is a named
 //! option, off by default.
 
-use super::network::{AdamConfig, Architecture, Loss};
+use crate::network::{AdamConfig, Architecture, Loss};
 use brooks::spec::{Validate, Validator};
 use serde::{Deserialize, Serialize};
 
@@ -97,6 +97,23 @@ pub struct Phase {
     pub iterations: Option<u64>,
 }
 
+/// What a paper reports of the training run a spec reproduces, for the learning-curve figure
+/// and the comparison of early stops.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainingFigures {
+    /// Where in the paper (or its notebook) the figures are printed.
+    #[serde(default)]
+    pub source: String,
+    /// The iteration at which the early stop fired.
+    pub early_stop_iteration: u64,
+    /// The average return that fired it.
+    pub early_stop_return: f64,
+    /// (iteration, greedy average return) anchors of the learning curve.
+    #[serde(default)]
+    pub learning_curve: Vec<(u64, f64)>,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainingSpec {
@@ -115,6 +132,9 @@ pub struct TrainingSpec {
     pub checkpoint_every: u64,
     #[serde(rename = "phase")]
     pub phases: Vec<Phase>,
+    /// The reference run's figures, when the spec reproduces one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paper: Option<TrainingFigures>,
 }
 
 impl TrainingSpec {
@@ -245,6 +265,7 @@ mod tests {
             max_iterations: 100,
             checkpoint_every: 10,
             phases: vec![phase("a", Some(3)), phase("b", Some(2)), phase("c", None)],
+            paper: None,
         };
         let got: Vec<usize> = (0..8).map(|i| spec.phase_of(i)).collect();
         assert_eq!(got, [0, 0, 0, 1, 1, 2, 2, 2]);

@@ -3,7 +3,7 @@
 //! — and a content hash over metadata and tensors. Loading checks all of it and refuses a
 //! file that is truncated, altered, or for another shape, saying which.
 
-use super::network::{Architecture, Dense, Weights};
+use crate::network::{Architecture, Dense, Weights};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -154,17 +154,17 @@ type ReadTensor = (Vec<usize>, Vec<u8>, Vec<f32>);
 
 /// Parse and check a policy file's bytes.
 pub fn from_bytes(bytes: &[u8]) -> Result<(Weights, PolicyMeta), PolicyError> {
-    checked(bytes).map(|(weights, meta, _)| (weights, meta))
+    from_bytes_checked(bytes).map(|(weights, meta, _)| (weights, meta))
 }
 
 /// The content hash of a policy file's bytes, once the whole file has been checked: what
 /// results and shards name a policy by.
 pub fn checked_hash(bytes: &[u8]) -> Result<String, PolicyError> {
-    checked(bytes).map(|(_, _, hash)| hash)
+    from_bytes_checked(bytes).map(|(_, _, hash)| hash)
 }
 
 /// Parse and check a policy file's bytes; the third value is its verified content hash.
-fn checked(bytes: &[u8]) -> Result<(Weights, PolicyMeta, String), PolicyError> {
+pub fn from_bytes_checked(bytes: &[u8]) -> Result<(Weights, PolicyMeta, String), PolicyError> {
     let (_, header) = SafeTensors::read_metadata(bytes).map_err(|e| PolicyError::Container(e.to_string()))?;
     let file = SafeTensors::deserialize(bytes).map_err(|e| PolicyError::Container(e.to_string()))?;
     let outer = header.metadata().clone().unwrap_or_default();
@@ -274,7 +274,7 @@ fn checked(bytes: &[u8]) -> Result<(Weights, PolicyMeta, String), PolicyError> {
 /// Write a policy file atomically (temporary file, fsync, rename).
 pub fn save(path: &Path, weights: &Weights, meta: &PolicyMeta) -> Result<(), PolicyError> {
     let bytes = to_bytes(weights, meta)?;
-    crate::sen::checkpoint::write_atomically(path, &bytes).map_err(|e| PolicyError::Io {
+    crate::checkpoint::write_atomically(path, &bytes).map_err(|e| PolicyError::Io {
         path: path.display().to_string(),
         reason: e.to_string(),
     })

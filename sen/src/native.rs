@@ -8,7 +8,7 @@
 //! computed on its own (by whichever thread), and the halves' gradients are added in a fixed
 //! order, so the result does not depend on the number of threads.
 
-use super::network::{AdamConfig, Architecture, Backend, Dense, Loss, Net, OptimizerState, Weights};
+use crate::network::{AdamConfig, Architecture, Backend, Dense, Loss, Net, OptimizerState, Weights};
 
 /// Scratch of one half-batch: activations per layer and their gradients.
 #[derive(Clone, Debug, Default)]

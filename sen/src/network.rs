@@ -2,8 +2,8 @@
 //!
 //! [`Architecture`] and [`Weights`] are plain data (serde, the policy file); a [`Backend`]
 //! holds an online and a target copy and does the arithmetic. Two backends implement it:
-//! [`crate::sen::native`] (hand-written, both cores) and, with the `dfdx` feature,
-//! [`crate::sen::dfdx_backend`] (dfdx 0.13); a test holds them to the same numbers.
+//! [`crate::native`] (hand-written, both cores) and, with the `dfdx` feature,
+//! [`crate::dfdx_backend`] (dfdx 0.13); a test holds them to the same numbers.
 
 use brooks::{Rng, SeedTree};
 use rand::Rng as _;

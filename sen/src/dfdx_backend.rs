@@ -5,7 +5,7 @@
 //! It is the reference, not the default: 6.1 ms per batch-1024 step here against the native
 //! backend's ~2–3 ms.
 
-use super::network::{AdamConfig, Architecture, Backend, Dense, Loss, Net, OptimizerState, Weights};
+use crate::network::{AdamConfig, Architecture, Backend, Dense, Loss, Net, OptimizerState, Weights};
 use dfdx::losses::huber_loss;
 use dfdx::prelude::*;
 
@@ -273,8 +273,8 @@ impl<S: Shape> GradOf for Tensor<S, f32, Cpu> {
 
 #[cfg(test)]
 mod tests {
-    use super::super::native::NativeBackend;
     use super::*;
+    use crate::native::NativeBackend;
     use brooks::SeedTree;
     use rand::Rng as _;
 

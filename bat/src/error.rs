@@ -1,0 +1,36 @@
+//! What can go wrong when the bat is assembled, loaded or flown, as one typed error.
+
+use brooks::spec::SpecError;
+use brooks::AssemblyError;
+use brooks_sen::policy::PolicyError;
+use brooks_worlds::battery::BatteryError;
+use brooks_worlds::echo_bank::BankError;
+use std::path::PathBuf;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum BatError {
+    #[error(transparent)]
+    Spec(#[from] SpecError),
+    #[error("cannot open the echo bank {bank}: {source}")]
+    Bank { bank: String, source: BankError },
+    #[error("{path}: {source}")]
+    Policy { path: String, source: PolicyError },
+    #[error(transparent)]
+    Assembly(#[from] AssemblyError),
+    #[error(transparent)]
+    Battery(#[from] BatteryError),
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{0}")]
+    Invalid(String),
+}
+
+impl BatError {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

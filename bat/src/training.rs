@@ -1,0 +1,116 @@
+//! The SEN's training for the bat (docs/reference-model.md §6): the schedule and the
+//! experiments of its phases, the training environment moved through the curriculum, and the
+//! backend a schedule asks for.
+
+use crate::assembly::{self, TrainingEnv};
+use crate::experiments;
+use crate::BatError;
+use brooks::{BinauralEnvelope, EnvError, Environment, Transition};
+use brooks_sen::config::{BackendKind, TrainingSpec};
+use brooks_sen::native::NativeBackend;
+use brooks_sen::network::{Backend, Weights};
+use brooks_sen::train::Curriculum;
+use brooks_worlds::echo_bank::EchoBank;
+use brooks_worlds::echo_vr::EchoInfo;
+use brooks_worlds::experiment::ExperimentSpec;
+use std::path::Path;
+use std::sync::Arc;
+
+/// A training spec and the experiments of its phases, validated.
+#[derive(Clone, Debug)]
+pub struct Schedule {
+    pub spec: TrainingSpec,
+    /// The spec's TOML, as checkpoints and policy files record it.
+    pub text: String,
+    pub phases: Vec<ExperimentSpec>,
+}
+
+impl Schedule {
+    /// Load a training spec and every experiment it names (relative to its folder). All
+    /// phases must share one arena: a curriculum switches tasks, not worlds.
+    pub fn load(path: &Path) -> Result<Self, BatError> {
+        let text = std::fs::read_to_string(path).map_err(|e| BatError::io(path, e))?;
+        let spec: TrainingSpec = brooks::spec::parse(&text, &path.display().to_string())?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let phases = spec
+            .phases
+            .iter()
+            .map(|p| experiments::load(&dir.join(&p.experiment)))
+            .collect::<Result<Vec<_>, _>>()?;
+        if let Some(first) = phases.first() {
+            if let Some(other) = phases.iter().find(|p| p.arena != first.arena) {
+                return Err(BatError::Invalid(format!(
+                    "{}: phase `{}` changes the arena; a curriculum switches tasks within one arena",
+                    path.display(),
+                    other.name
+                )));
+            }
+        }
+        Ok(Self { spec, text, phases })
+    }
+
+    /// The backend the spec asks for, holding `weights`.
+    pub fn backend(&self, weights: Weights) -> Result<Box<dyn Backend>, BatError> {
+        let spec = &self.spec;
+        match spec.backend {
+            BackendKind::Native => Ok(Box::new(NativeBackend::new(weights, spec.dqn.adam))),
+            BackendKind::Dfdx => {
+                #[cfg(feature = "dfdx")]
+                {
+                    brooks_sen::dfdx_backend::DfdxBackend::new(weights, spec.dqn.adam)
+                        .map(|b| Box::new(b) as Box<dyn Backend>)
+                        .ok_or_else(|| BatError::Invalid("the dfdx backend runs the faithful architecture only".into()))
+                }
+                #[cfg(not(feature = "dfdx"))]
+                {
+                    let _ = weights;
+                    Err(BatError::Invalid(
+                        "this build has no dfdx backend (feature `dfdx` of brooks-bat)".into(),
+                    ))
+                }
+            }
+        }
+    }
+}
+
+/// The training environment moved through the curriculum's phases.
+pub struct CurriculumEnv {
+    env: TrainingEnv,
+    phases: Vec<ExperimentSpec>,
+}
+
+impl CurriculumEnv {
+    pub fn new(phases: &[ExperimentSpec], bank: Arc<EchoBank>) -> Result<Self, BatError> {
+        let first = phases
+            .first()
+            .ok_or_else(|| BatError::Invalid("a training spec needs at least one phase".into()))?;
+        Ok(Self {
+            env: assembly::training_env(first, bank)?,
+            phases: phases.to_vec(),
+        })
+    }
+}
+
+impl Environment for CurriculumEnv {
+    type Observation = BinauralEnvelope;
+    type Action = usize;
+    type Info = EchoInfo;
+
+    fn reset(&mut self, seed: u64) -> Result<(&BinauralEnvelope, EchoInfo), EnvError> {
+        self.env.reset(seed)
+    }
+    fn step(&mut self, action: &usize) -> Result<Transition<'_, BinauralEnvelope, EchoInfo>, EnvError> {
+        self.env.step(action)
+    }
+    fn observation(&self) -> &BinauralEnvelope {
+        self.env.observation()
+    }
+}
+
+impl Curriculum for CurriculumEnv {
+    fn set_phase(&mut self, phase: usize) {
+        if let Some(p) = self.phases.get(phase) {
+            self.env.world_mut().set_task(&p.task, &p.run.start);
+        }
+    }
+}
