@@ -94,7 +94,10 @@ fn reproduce_writes_results_figures_and_traces_and_shards_merge_to_the_same_resu
     // Loop shares by loop name, every loop of the bat.
     for window in ["loop_share_first_100", "loop_share_last_20"] {
         let shares = &summary[window];
-        let total: f64 = ["avoid", "approach"].iter().map(|l| shares[*l].as_f64().unwrap_or(f64::NAN)).sum();
+        let total: f64 = ["avoid", "approach"]
+            .iter()
+            .map(|l| shares[*l].as_f64().unwrap_or(f64::NAN))
+            .sum();
         assert!((total - 1.0).abs() < 1e-9, "{window}: {shares}");
     }
     assert!(summary["seconds"].is_number());

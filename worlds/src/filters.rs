@@ -2,7 +2,8 @@
 //! input length: scipy's `lfilter(b, a, x)`, which the reference code uses everywhere
 //! (REFERENCE_MODEL §1.5, §2). Coefficients are scipy's Butterworth designs, copied to full
 //! precision from `tests/fixtures/synthetic/filters.json` (written by `generate.py` there);
-//! the golden-vector tests hold the filters to scipy's output.
+//! `worlds/tests/cochlea_golden.rs` holds them to that file bit for bit and the filters to
+//! scipy's output.
 
 /// A rational transfer function b(z)/a(z) with `M` coefficients each (order M − 1), a[0] = 1.
 #[derive(Clone, Debug, PartialEq)]
@@ -52,7 +53,7 @@ pub const BANDPASS2_20_80K: Iir<5> = Iir {
 /// `butter(2, 1e3, 'low', fs=300e3)`: the cochlea's envelope low-pass (§2 step 5).
 pub const LOWPASS2_1K: Iir<3> = Iir {
     b: [0.00010805808154678766, 0.00021611616309357532, 0.00010805808154678766],
-    a: [1.0, -1.970382898698747, 0.9708151310249342],
+    a: [1.0, -1.9703828983741989, 0.970815130700386],
 };
 
 impl<const M: usize> Iir<M> {
