@@ -30,6 +30,7 @@ pub mod body;
 pub mod cue;
 pub mod env;
 pub mod episode;
+pub mod isa;
 pub mod lifecycle;
 pub mod motor;
 pub mod percept;
@@ -44,6 +45,9 @@ pub mod units;
 
 #[cfg(feature = "testkit")]
 pub mod testkit;
+
+/// The geometry crate of poses and positions, re-exported so that user crates share its version.
+pub use nalgebra;
 
 pub use agent::{Agent, AssemblyError, BoxedBehavior};
 pub use arbiter::{Arbiter, ArbiterInput, Choice, Decision, GroundTruth, Layered, Reasons, ScoreKind};

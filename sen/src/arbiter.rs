@@ -1,6 +1,6 @@
 //! The SEN as an [`Arbiter`]: the loop with the highest Q-value drives.
 
-use crate::network::Weights;
+use crate::network::{Activations, Weights};
 use crate::policy::PolicyMeta;
 use brooks::{Arbiter, ArbiterInput, Decision, Features, Reasons, Rng, ScoreKind};
 use std::borrow::Cow;
@@ -11,6 +11,7 @@ pub struct Sen {
     weights: Weights,
     actions: Vec<String>,
     features: Vec<f32>,
+    activations: Activations,
     q: Vec<f32>,
 }
 
@@ -21,6 +22,7 @@ impl Sen {
             weights,
             actions,
             features: vec![0.0; inputs],
+            activations: Activations::default(),
             q: vec![0.0; n],
         }
     }
@@ -35,7 +37,7 @@ impl Sen {
 
     /// Q-values of a feature vector.
     pub fn q_values(&mut self, features: &[f32]) -> &[f32] {
-        self.weights.q_values(features, &mut self.q);
+        self.weights.q_values_into(features, &mut self.activations, &mut self.q);
         &self.q
     }
 }
@@ -49,7 +51,8 @@ impl<P: Features, F> Arbiter<P, F> for Sen {
             // reads as silence rather than out of bounds.
             self.features.iter_mut().for_each(|v| *v = 0.0);
         }
-        self.weights.q_values(&self.features, &mut self.q);
+        self.weights
+            .q_values_into(&self.features, &mut self.activations, &mut self.q);
         let mut best = 0;
         for (i, v) in self.q.iter().enumerate() {
             if *v > self.q[best] {

@@ -118,21 +118,32 @@ impl Weights {
 
     /// Q-values of one observation (plain loops; the reference the backends are held to).
     pub fn q_values(&self, input: &[f32], out: &mut [f32]) {
-        let mut a = input.to_vec();
+        self.q_values_into(input, &mut Activations::default(), out);
+    }
+
+    /// [`Weights::q_values`] in buffers kept from call to call: the same arithmetic, nothing
+    /// allocated once the buffers have grown (the SEN arbiter's per-step forward pass).
+    pub fn q_values_into(&self, input: &[f32], act: &mut Activations, out: &mut [f32]) {
         let hidden = self.architecture.hidden.len();
+        act.a.clear();
+        act.a.extend_from_slice(input);
         for layer in &self.layers[..hidden] {
-            a = dense(layer, &a);
-            a.iter_mut().for_each(|v| *v = v.max(0.0));
+            dense_into(layer, &act.a, &mut act.b);
+            act.b.iter_mut().for_each(|v| *v = v.max(0.0));
+            std::mem::swap(&mut act.a, &mut act.b);
         }
         if self.architecture.dueling {
-            let v = dense(&self.layers[hidden], &a)[0];
-            let adv = dense(&self.layers[hidden + 1], &a);
-            let mean = adv.iter().sum::<f32>() / adv.len() as f32;
-            for (o, x) in out.iter_mut().zip(&adv) {
+            dense_into(&self.layers[hidden], &act.a, &mut act.b);
+            let v = act.b.first().copied().unwrap_or(0.0);
+            dense_into(&self.layers[hidden + 1], &act.a, &mut act.b);
+            let mean = act.b.iter().sum::<f32>() / act.b.len() as f32;
+            for (o, x) in out.iter_mut().zip(&act.b) {
                 *o = v + x - mean;
             }
         } else {
-            out.copy_from_slice(&dense(&self.layers[hidden], &a)[..out.len()]);
+            dense_into(&self.layers[hidden], &act.a, &mut act.b);
+            let n = out.len().min(act.b.len());
+            out[..n].copy_from_slice(&act.b[..n]);
         }
     }
 
@@ -155,15 +166,24 @@ impl Weights {
     }
 }
 
-fn dense(layer: &Dense, x: &[f32]) -> Vec<f32> {
-    let mut y = layer.b.clone();
-    for (i, xi) in x.iter().enumerate() {
-        let row = &layer.w[i * layer.outputs..(i + 1) * layer.outputs];
-        for (yj, wij) in y.iter_mut().zip(row) {
-            *yj += xi * wij;
+/// The activations of a one-observation forward pass ([`Weights::q_values_into`]).
+#[derive(Clone, Debug, Default)]
+pub struct Activations {
+    a: Vec<f32>,
+    b: Vec<f32>,
+}
+
+brooks::hot_kernel! {
+    /// y = b + x·W for one observation, inputs in order, compiled per instruction set.
+    fn dense_into(layer: &Dense, x: &[f32], y: &mut Vec<f32>) {
+        y.clear();
+        y.extend_from_slice(&layer.b);
+        for (xi, row) in x.iter().zip(layer.w.chunks_exact(layer.outputs.max(1))) {
+            for (yj, wij) in y.iter_mut().zip(row) {
+                *yj += xi * wij;
+            }
         }
     }
-    y
 }
 
 /// How the TD error becomes a loss.
@@ -291,5 +311,42 @@ mod tests {
         let mut q = [0.0; 2];
         w.q_values(&[0.1; 100], &mut q);
         assert!(q.iter().all(|v| v.is_finite()));
+    }
+
+    /// The forward pass runs on the instruction set chosen at run time; this test binary is
+    /// built for the portable baseline, so the loops below are the portable arithmetic.
+    #[test]
+    fn the_dispatched_forward_pass_equals_the_portable_loops_bit_for_bit() {
+        let a = Architecture::faithful();
+        let w = Weights::initial(&a, SeedTree::new(4));
+        let mut rng = SeedTree::new(5).rng();
+        let mut act = Activations::default();
+        for _ in 0..20 {
+            let x: Vec<f32> = (0..100)
+                .map(|_| {
+                    if rng.gen_bool(0.3) {
+                        rng.gen_range(0.13f32..1.5)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let mut a_vec = x.clone();
+            for (l, layer) in w.layers.iter().enumerate() {
+                let mut y = layer.b.clone();
+                for (i, xi) in a_vec.iter().enumerate() {
+                    for (j, yj) in y.iter_mut().enumerate() {
+                        *yj += xi * layer.w[i * layer.outputs + j];
+                    }
+                }
+                if l + 1 < w.layers.len() {
+                    y.iter_mut().for_each(|v| *v = v.max(0.0));
+                }
+                a_vec = y;
+            }
+            let mut q = [0.0f32; 2];
+            w.q_values_into(&x, &mut act, &mut q);
+            assert_eq!(q.map(f32::to_bits), [a_vec[0].to_bits(), a_vec[1].to_bits()]);
+        }
     }
 }

@@ -96,6 +96,7 @@ impl BlockScratch {
 }
 
 /// Move the last `values` values of `buffer` to its front: the next block's history.
+#[inline(always)]
 fn keep_history(buffer: &mut [f64], values: usize) {
     let len = buffer.len();
     buffer.copy_within(len - values.min(len).., 0);
@@ -146,51 +147,19 @@ impl Cochlea {
             .min(self.gammatone.samples() / block)
             .min(left.len() / block)
             .min(right.len() / block);
-        let scratch = &mut self.scratch;
-        scratch.reset(block);
-        // The recurrences' states: past outputs of the two filters, the four pole sections.
-        let mut band_pass = [[0.0; 2]; BAND_PASS_HISTORY + 1];
-        let mut poles = [[0.0; 4]; 4];
-        let mut low_pass = [[0.0; 2]; LOW_PASS_HISTORY + 1];
-        for b in 0..bins {
-            let start = b * block;
-            let span = start..start + block;
-            // Band-pass, feed-forward half.
-            let input = &mut scratch.band_pass_in[2 * BAND_PASS_HISTORY..];
-            for ((pair, l), r) in input.chunks_exact_mut(2).zip(&left[span.clone()]).zip(&right[span]) {
-                pair.copy_from_slice(&[*l, *r]);
-            }
-            BANDPASS4_20_80K.feedforward_interleaved(&scratch.band_pass_in, &mut scratch.feedforward);
-            keep_history(&mut scratch.band_pass_in, 2 * BAND_PASS_HISTORY);
-            // Band-pass feedback and the gammatone's poles, sample by sample.
-            let cascade = &mut scratch.cascade[4 * CASCADE_HISTORY..];
-            for (i, (acc, out)) in scratch
-                .feedforward
-                .chunks_exact(2)
-                .zip(cascade.chunks_exact_mut(4))
-                .enumerate()
-            {
-                let y = BANDPASS4_20_80K.feedback_pair(&mut band_pass, [acc[0], acc[1]]);
-                let demodulated = self.gammatone.demodulate_at(start + i, y);
-                out.copy_from_slice(&self.gammatone.poles(&mut poles, demodulated));
-            }
-            let compressed = &mut scratch.low_pass_in[2 * LOW_PASS_HISTORY..];
-            self.gammatone
-                .remodulate_run(start, &scratch.cascade, &mut scratch.numerator, compressed);
-            keep_history(&mut scratch.cascade, 4 * CASCADE_HISTORY);
-            self.compressor.apply(compressed);
-            // Low-pass: feed-forward half across time, feedback and the block mean in order.
-            LOWPASS2_1K.feedforward_interleaved(&scratch.low_pass_in, &mut scratch.feedforward);
-            keep_history(&mut scratch.low_pass_in, 2 * LOW_PASS_HISTORY);
-            let (mut sum_l, mut sum_r) = (0.0, 0.0);
-            for acc in scratch.feedforward.chunks_exact(2) {
-                let e = LOWPASS2_1K.feedback_pair(&mut low_pass, [acc[0], acc[1]]);
-                sum_l += e[0];
-                sum_r += e[1];
-            }
-            left_out[b] = sum_l / block as f64;
-            right_out[b] = sum_r / block as f64;
-        }
+        let stages = Stages {
+            gammatone: &self.gammatone,
+            compressor: &self.compressor,
+            block,
+        };
+        envelope_blocks(
+            &stages,
+            &mut self.scratch,
+            left,
+            right,
+            &mut left_out[..bins],
+            &mut right_out[..bins],
+        );
     }
 
     /// The same envelope computed stage by stage with the per-sample filters: the definition
@@ -238,6 +207,75 @@ impl Cochlea {
             0.0
         } else {
             raw / self.config.normaliser
+        }
+    }
+}
+
+/// The filters of one cochlea, borrowed for [`envelope_blocks`].
+struct Stages<'a> {
+    gammatone: &'a Gammatone,
+    compressor: &'a Compressor,
+    block: usize,
+}
+
+brooks::hot_kernel! {
+    /// The body of [`Cochlea::raw_envelope_pair`] over `left_out.len()` bins (the caller has
+    /// checked that the inputs hold them), compiled per instruction set.
+    fn envelope_blocks<'a>(
+        stages: &Stages<'a>,
+        scratch: &mut BlockScratch,
+        left: &[f64],
+        right: &[f64],
+        left_out: &mut [f64],
+        right_out: &mut [f64],
+    ) {
+        let Stages {
+            gammatone,
+            compressor,
+            block,
+        } = *stages;
+        scratch.reset(block);
+        // The recurrences' states: past outputs of the two filters, the four pole sections.
+        let mut band_pass = [[0.0; 2]; BAND_PASS_HISTORY + 1];
+        let mut poles = [[0.0; 4]; 4];
+        let mut low_pass = [[0.0; 2]; LOW_PASS_HISTORY + 1];
+        for (b, (out_l, out_r)) in left_out.iter_mut().zip(right_out.iter_mut()).enumerate() {
+            let start = b * block;
+            let span = start..start + block;
+            // Band-pass, feed-forward half.
+            let input = &mut scratch.band_pass_in[2 * BAND_PASS_HISTORY..];
+            for ((pair, l), r) in input.chunks_exact_mut(2).zip(&left[span.clone()]).zip(&right[span]) {
+                pair.copy_from_slice(&[*l, *r]);
+            }
+            BANDPASS4_20_80K.feedforward_interleaved(&scratch.band_pass_in, &mut scratch.feedforward);
+            keep_history(&mut scratch.band_pass_in, 2 * BAND_PASS_HISTORY);
+            // Band-pass feedback and the gammatone's poles, sample by sample.
+            let cascade = &mut scratch.cascade[4 * CASCADE_HISTORY..];
+            for (i, (acc, out)) in scratch
+                .feedforward
+                .chunks_exact(2)
+                .zip(cascade.chunks_exact_mut(4))
+                .enumerate()
+            {
+                let y = BANDPASS4_20_80K.feedback_pair(&mut band_pass, [acc[0], acc[1]]);
+                let demodulated = gammatone.demodulate_at(start + i, y);
+                out.copy_from_slice(&gammatone.poles(&mut poles, demodulated));
+            }
+            let compressed = &mut scratch.low_pass_in[2 * LOW_PASS_HISTORY..];
+            gammatone.remodulate_run(start, &scratch.cascade, &mut scratch.numerator, compressed);
+            keep_history(&mut scratch.cascade, 4 * CASCADE_HISTORY);
+            compressor.apply(compressed);
+            // Low-pass: feed-forward half across time, feedback and the block mean in order.
+            LOWPASS2_1K.feedforward_interleaved(&scratch.low_pass_in, &mut scratch.feedforward);
+            keep_history(&mut scratch.low_pass_in, 2 * LOW_PASS_HISTORY);
+            let (mut sum_l, mut sum_r) = (0.0, 0.0);
+            for acc in scratch.feedforward.chunks_exact(2) {
+                let e = LOWPASS2_1K.feedback_pair(&mut low_pass, [acc[0], acc[1]]);
+                sum_l += e[0];
+                sum_r += e[1];
+            }
+            *out_l = sum_l / block as f64;
+            *out_r = sum_r / block as f64;
         }
     }
 }

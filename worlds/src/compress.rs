@@ -89,14 +89,20 @@ impl Compressor {
         }
     }
 
-    /// Rectify and compress a block in place. Never inlined: on its own, with `block` a
-    /// function argument that aliases nothing, the loop vectorises (table lookups as gathers);
-    /// inlined into the cochlea's block loop it was compiled scalar (the cochlea then took
-    /// 97 µs a call instead of 63).
-    #[inline(never)]
+    /// Rectify and compress a block in place, with the instruction set chosen at run time
+    /// ([`brooks::isa`]). A function of its own: with `block` an argument that aliases
+    /// nothing, the loop vectorises (table lookups as gathers); inlined into the cochlea's
+    /// block loop it was compiled scalar (the cochlea then took 97 µs a call instead of 63).
     pub fn apply(&self, block: &mut [f64]) {
+        compress_block(self, block);
+    }
+}
+
+brooks::hot_kernel! {
+    /// [`Compressor::apply`], compiled per instruction set.
+    fn compress_block(compressor: &Compressor, block: &mut [f64]) {
         for v in block.iter_mut() {
-            *v = self.compress(*v);
+            *v = compressor.compress(*v);
         }
     }
 }
@@ -120,6 +126,17 @@ mod tests {
             }
             assert!(worst < 2e-15, "p = {p}: worst relative error {worst:e}");
         }
+    }
+
+    /// `apply` runs on the instruction set chosen at run time; this test binary is built for
+    /// the portable baseline, so `compress` here is the portable arithmetic.
+    #[test]
+    fn the_dispatched_block_equals_the_portable_one_bit_for_bit() {
+        let c = Compressor::new(0.4);
+        let mut x: Vec<f64> = (0..1000).map(|i| ((i * 7919) % 2001) as f64 * 0.37 - 370.0).collect();
+        let expected: Vec<u64> = x.iter().map(|v| c.compress(*v).to_bits()).collect();
+        c.apply(&mut x);
+        assert_eq!(x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), expected);
     }
 
     #[test]

@@ -96,10 +96,25 @@ impl GaussianNoise {
             self.mixed_indices.push(lowbias32(i as u32));
         }
         let (first, second) = self.normals.split_at_mut(half);
-        for ((a, b), mixed) in first.iter_mut().zip(second.iter_mut()).zip(&self.mixed_indices) {
+        gaussian_pairs(keys, &self.mixed_indices, first, second);
+        add_scaled(out, &self.normals, mean, sd);
+    }
+}
+
+brooks::hot_kernel! {
+    /// Pair i of the streams `keys` into `first[i]` and `second[i]`, compiled per
+    /// instruction set.
+    fn gaussian_pairs(keys: (u32, u32), mixed_indices: &[u32], first: &mut [f32], second: &mut [f32]) {
+        for ((a, b), mixed) in first.iter_mut().zip(second.iter_mut()).zip(mixed_indices) {
             (*a, *b) = gaussian_pair(keys, *mixed);
         }
-        for (o, z) in out.iter_mut().zip(&self.normals) {
+    }
+}
+
+brooks::hot_kernel! {
+    /// out += mean + sd·z, compiled per instruction set.
+    fn add_scaled(out: &mut [f64], normals: &[f32], mean: f64, sd: f64) {
+        for (o, z) in out.iter_mut().zip(normals) {
             *o += sd.mul_add(*z as f64, mean);
         }
     }

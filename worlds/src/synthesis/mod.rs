@@ -126,7 +126,7 @@ impl EchoSynth {
             )?;
         }
         self.add_artificial_background(rng, out)?;
-        BANDPASS2_20_80K.filter_pair(&mut out.left[..n], &mut out.right[..n]);
+        band_pass_summed(&mut out.left[..n], &mut out.right[..n]);
         Ok(())
     }
 
@@ -217,30 +217,10 @@ impl EchoSynth {
                 let dst = &mut dst[placement.to..placement.to + n];
                 let snippet = |reference: &Reference<'a>| reference.snippet(ear, from, n);
                 match &refs {
-                    [Some(first), Some(second)] => {
-                        // Both neighbours in one pass: per sample the first's term is added,
-                        // then the second's, the order of two passes, so the same bits.
-                        let (a, b) = (snippet(first), snippet(second));
-                        let both = a.0.len().min(b.0.len());
-                        for (((((d, g), e1), b1), e2), b2) in dst
-                            .iter_mut()
-                            .zip(gains.iter())
-                            .zip(&a.0[..both])
-                            .zip(&a.1[..both])
-                            .zip(&b.0[..both])
-                            .zip(&b.1[..both])
-                        {
-                            *d += a.2 * g * (*e1 as f64 - *b1 as f64);
-                            *d += b.2 * g * (*e2 as f64 - *b2 as f64);
-                        }
-                        for (echo, back, w) in [a, b] {
-                            add_weighted_difference(&mut dst[both..], &gains[both..], &echo[both..], &back[both..], w);
-                        }
-                    }
+                    [Some(first), Some(second)] => paste_both(dst, gains, snippet(first), snippet(second)),
                     _ => {
                         for reference in refs.iter().flatten() {
-                            let (echo, back, w) = snippet(reference);
-                            add_weighted_difference(dst, gains, echo, back, w);
+                            paste_one(dst, gains, snippet(reference));
                         }
                     }
                 }
@@ -253,7 +233,7 @@ impl EchoSynth {
 impl<'a> Reference<'a> {
     /// The `n`-sample window of `ear` starting at sample `from`: the echo, the background
     /// (same window), and the weight; shorter where a recording ends first.
-    fn snippet(&self, ear: Ear, from: usize, n: usize) -> (&'a [f32], &'a [f32], f64) {
+    fn snippet(&self, ear: Ear, from: usize, n: usize) -> Snippet<'a> {
         let echo = self.cell.row(ear, self.row);
         let back = self.background.row(ear, self.bg_row);
         let lo = from.saturating_sub(self.cell.start);
@@ -264,11 +244,55 @@ impl<'a> Reference<'a> {
     }
 }
 
+/// A window of one reference, as pasted: the echo, the background (same window), and the
+/// interpolation weight.
+type Snippet<'a> = (&'a [f32], &'a [f32], f64);
+
 /// dst += w·g·(echo − back), sample by sample, over the shortest of the slices.
 #[inline(always)]
-fn add_weighted_difference(dst: &mut [f64], gains: &[f64], echo: &[f32], back: &[f32], w: f64) {
+fn add_weighted_difference(dst: &mut [f64], gains: &[f64], (echo, back, w): Snippet<'_>) {
     for (((d, g), e), b) in dst.iter_mut().zip(gains).zip(echo).zip(back) {
         *d += w * g * (*e as f64 - *b as f64);
+    }
+}
+
+brooks::hot_kernel! {
+    /// One reference pasted ([`add_weighted_difference`]), compiled per instruction set.
+    fn paste_one<'a>(dst: &mut [f64], gains: &[f64], snippet: Snippet<'a>) {
+        add_weighted_difference(dst, gains, snippet);
+    }
+}
+
+brooks::hot_kernel! {
+    /// Both azimuth neighbours of an object in one pass: per sample the first's term is
+    /// added, then the second's, the order of two passes, so the same bits; then the tail of
+    /// the longer one. Compiled per instruction set.
+    fn paste_both<'a>(dst: &mut [f64], gains: &[f64], a: Snippet<'a>, b: Snippet<'a>) {
+        let both = a.0.len().min(b.0.len());
+        for (((((d, g), e1), b1), e2), b2) in dst
+            .iter_mut()
+            .zip(gains.iter())
+            .zip(&a.0[..both])
+            .zip(&a.1[..both])
+            .zip(&b.0[..both])
+            .zip(&b.1[..both])
+        {
+            *d += a.2 * g * (*e1 as f64 - *b1 as f64);
+            *d += b.2 * g * (*e2 as f64 - *b2 as f64);
+        }
+        // Slices no longer than `dst` and `gains` (`Reference::snippet`), so `both` is in
+        // range of all four.
+        for (echo, back, w) in [a, b] {
+            add_weighted_difference(&mut dst[both..], &gains[both..], (&echo[both..], &back[both..], w));
+        }
+    }
+}
+
+brooks::hot_kernel! {
+    /// The 20–80 kHz band-pass of the summed echo (§1.5) on both ears, compiled per
+    /// instruction set.
+    fn band_pass_summed(left: &mut [f64], right: &mut [f64]) {
+        BANDPASS2_20_80K.filter_pair(left, right);
     }
 }
 
@@ -344,4 +368,42 @@ fn pieces(class: EchoClass, r_ref: f64, r: f64) -> impl Iterator<Item = (usize, 
         }
     }
     out.into_iter().flatten()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The pastes and the band-pass run on the instruction set chosen at run time; this test
+    /// binary is built for the portable baseline, so the loops here are the portable
+    /// arithmetic.
+    #[test]
+    fn the_dispatched_kernels_equal_the_portable_loops_bit_for_bit() {
+        let wave = |n: usize, k: usize| -> Vec<f32> { (0..n).map(|i| (((i * k) % 97) as f32 - 48.0) * 0.3).collect() };
+        let (e1, b1, e2, b2) = (wave(700, 13), wave(700, 7), wave(650, 29), wave(650, 3));
+        let gains: Vec<f64> = (0..700).map(|i| 0.5 + (i % 11) as f64 * 0.01).collect();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let mut dispatched = vec![0.25; 700];
+        paste_both(&mut dispatched, &gains, (&e1, &b1, 0.3), (&e2, &b2, 0.7));
+        paste_one(&mut dispatched, &gains, (&e2, &b1, 0.9));
+        let mut portable = vec![0.25; 700];
+        for (i, d) in portable.iter_mut().enumerate() {
+            *d += 0.3 * gains[i] * (e1[i] as f64 - b1[i] as f64);
+            if i < 650 {
+                *d += 0.7 * gains[i] * (e2[i] as f64 - b2[i] as f64);
+            }
+        }
+        for (i, d) in portable.iter_mut().enumerate().take(650) {
+            *d += 0.9 * gains[i] * (e2[i] as f64 - b1[i] as f64);
+        }
+        assert_eq!(bits(&dispatched), bits(&portable));
+        let (mut l, mut r): (Vec<f64>, Vec<f64>) = (
+            e1.iter().map(|v| *v as f64).collect(),
+            b1.iter().map(|v| *v as f64).collect(),
+        );
+        let (mut l2, mut r2) = (l.clone(), r.clone());
+        band_pass_summed(&mut l, &mut r);
+        BANDPASS2_20_80K.filter_pair(&mut l2, &mut r2);
+        assert_eq!((bits(&l), bits(&r)), (bits(&l2), bits(&r2)));
+    }
 }

@@ -91,13 +91,22 @@ impl SpreadingGains {
         // b = to + k + 1 runs over a contiguous stretch of the table.
         let tabled = self.reciprocals.get(to + 1..).unwrap_or(&[]);
         let fast = n.min(tabled.len());
-        gains.extend(tabled[..fast].iter().enumerate().map(|(k, y)| {
+        spread_tabled(gains, &tabled[..fast], placement);
+        gains.extend((fast..n).map(|k| placement.gain * spreading(from, to, k)));
+        gains
+    }
+}
+
+brooks::hot_kernel! {
+    /// The gains of the first `reciprocals.len()` samples of `placement`, appended to `gains`:
+    /// `reciprocals[k]` is RN(1/(to + k + 1)). Compiled per instruction set.
+    fn spread_tabled(gains: &mut Vec<f64>, reciprocals: &[f64], placement: Placement) {
+        let (from, to) = (placement.from, placement.to);
+        gains.extend(reciprocals.iter().enumerate().map(|(k, y)| {
             let (a, b) = ((from + k + 1) as f64, (to + k + 1) as f64);
             let ratio = quotient(a, b, *y);
             placement.gain * (ratio * ratio.sqrt())
         }));
-        gains.extend((fast..n).map(|k| placement.gain * spreading(from, to, k)));
-        gains
     }
 }
 
