@@ -22,12 +22,7 @@ pub trait Body {
 /// Rotate, then translate: θ ← wrap(θ + ω·dt); x ← x + v·dt·cos θ; y ← y + v·dt·sin θ.
 pub fn rotate_then_translate(pose: Pose, linear_m_s: f64, angular_rad_s: f64, dt_s: f64) -> Pose {
     let heading_rad = wrap_half_turn(pose.heading_rad + angular_rad_s * dt_s);
-    let step_m = linear_m_s * dt_s;
-    Pose {
-        x_m: pose.x_m + step_m * heading_rad.cos(),
-        y_m: pose.y_m + step_m * heading_rad.sin(),
-        heading_rad,
-    }
+    pose.turned_and_moved(heading_rad, linear_m_s * dt_s)
 }
 
 /// The ideal point body of the reference model.
@@ -203,8 +198,8 @@ mod tests {
             MotorCommand::new(50.0, 50.0 * 90f64.to_radians()),
             0.02,
         );
-        assert_relative_eq!(p.x_m, 0.0, epsilon = 1e-12);
-        assert_relative_eq!(p.y_m, 1.0, epsilon = 1e-12);
+        assert_relative_eq!(p.x_m(), 0.0, epsilon = 1e-12);
+        assert_relative_eq!(p.y_m(), 1.0, epsilon = 1e-12);
         assert_relative_eq!(p.heading_deg(), 90.0, epsilon = 1e-12);
     }
 
@@ -254,7 +249,7 @@ mod properties {
             x in -10.0f64..10.0, y in -10.0f64..10.0, h in -PI..PI, v in -3.0f64..3.0, w in -30.0f64..30.0
         ) {
             let p = Unicycle.apply(Pose::new(x, y, h), MotorCommand::new(v, w), 0.02);
-            prop_assert!((p.distance_to(x, y) - v.abs() * 0.02).abs() < 1e-12);
+            prop_assert!((p.distance_to(&nalgebra::Point2::new(x, y)) - v.abs() * 0.02).abs() < 1e-12);
             prop_assert!(p.heading_rad > -PI - 1e-12 && p.heading_rad <= PI + 1e-12);
         }
 

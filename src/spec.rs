@@ -304,7 +304,7 @@ noise = { diameter_gain_sd = 0.1, speed_gain_sd = 0.05 }
         let mut rng = crate::SeedTree::new(1).rng();
         for _ in 0..1000 {
             let p = spec.start.sample(&mut rng);
-            assert!((p.x_m - 0.0).abs() <= 0.1 && (p.y_m + 5.5).abs() <= 0.1);
+            assert!((p.x_m() - 0.0).abs() <= 0.1 && (p.y_m() + 5.5).abs() <= 0.1);
             assert!(p.heading_deg().abs() <= 10.0 + 1e-9);
         }
     }

@@ -329,8 +329,8 @@ fn heat_maps(dir: &Path, report: &BatteryReport) -> Result<(), Box<dyn Error>> {
     for e in episodes {
         for (t, sample) in e.track.iter().enumerate() {
             let (ix, iy) = (
-                ((sample.pose.x_m - lo) / cell).floor(),
-                ((sample.pose.y_m - lo) / cell).floor(),
+                ((sample.pose.x_m() - lo) / cell).floor(),
+                ((sample.pose.y_m() - lo) / cell).floor(),
             );
             if ix < 0.0 || iy < 0.0 || ix >= n as f64 || iy >= n as f64 {
                 continue;
@@ -360,7 +360,11 @@ fn heat_maps(dir: &Path, report: &BatteryReport) -> Result<(), Box<dyn Error>> {
             })
             .collect()
     };
-    let plants: Vec<(f64, f64)> = ArenaKind::Box.plants().iter().map(|p| (p.x_m, p.y_m)).collect();
+    let plants: Vec<(f64, f64)> = ArenaKind::Box
+        .plants()
+        .iter()
+        .map(|p| (p.position.x, p.position.y))
+        .collect();
     let marks = vec![(0.0, -5.5, "start".to_string()), (6.0, 1.0, "food".to_string())];
     for (stem, title, values, label) in [
         (

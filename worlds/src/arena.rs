@@ -23,11 +23,7 @@ fn linspace(a: f64, b: f64, n: usize) -> impl Iterator<Item = f64> {
 }
 
 fn plant(x_m: f64, y_m: f64) -> Object {
-    Object {
-        x_m,
-        y_m,
-        class: EchoClass::Plant,
-    }
+    Object::new(x_m, y_m, EchoClass::Plant)
 }
 
 impl ArenaKind {
@@ -70,21 +66,21 @@ mod tests {
         assert_eq!(p.len(), 228);
         let mut distinct: Vec<(i64, i64)> = p
             .iter()
-            .map(|o| ((o.x_m * 1e6).round() as i64, (o.y_m * 1e6).round() as i64))
+            .map(|o| ((o.position.x * 1e6).round() as i64, (o.position.y * 1e6).round() as i64))
             .collect();
         distinct.sort();
         distinct.dedup();
         assert_eq!(distinct.len(), 220);
         // Spacing 0.4 m on both squares.
-        assert!((p[1].y_m - p[0].y_m - 0.4).abs() < 1e-12);
-        assert!((p[85].y_m - p[84].y_m - 0.4).abs() < 1e-12);
+        assert!((p[1].position.y - p[0].position.y - 0.4).abs() < 1e-12);
+        assert!((p[85].position.y - p[84].position.y - 0.4).abs() < 1e-12);
     }
 
     #[test]
     fn the_donut_rings_have_the_papers_spacing() {
         let p = ArenaKind::Donut.plants();
         assert_eq!(p.len(), 200);
-        let gap = |a: &Object, b: &Object| (a.x_m - b.x_m).hypot(a.y_m - b.y_m);
+        let gap = |a: &Object, b: &Object| (a.position - b.position).norm();
         assert!((gap(&p[0], &p[1]) - 0.419).abs() < 1e-3);
         assert!((gap(&p[75], &p[76]) - 0.402).abs() < 1e-3);
     }

@@ -14,6 +14,7 @@ use crate::experiment::{Boundary, ExperimentSpec};
 use crate::synthesis::{EchoSynth, Object};
 use crate::task::{TargetKind, TaskSpec};
 use crate::waveform::BinauralWaveform;
+use brooks::nalgebra::Point2;
 use brooks::pose::wrap_signed;
 use brooks::spec::StartSpec;
 use brooks::{
@@ -110,11 +111,7 @@ impl EchoVr {
             TargetKind::Food => EchoClass::Pole,
             TargetKind::Trap => EchoClass::Plant,
         };
-        objects.push(Object {
-            x_m: 0.0,
-            y_m: 0.0,
-            class: target_class,
-        });
+        objects.push(Object::new(0.0, 0.0, target_class));
         Self {
             arena: spec.arena,
             task: spec.task.clone(),
@@ -174,18 +171,17 @@ impl EchoVr {
             .placement
             .position(self.arena, self.level, &mut self.streams.food);
         let i = self.target_index();
-        self.objects[i].x_m = x;
-        self.objects[i].y_m = y;
+        self.objects[i].position = Point2::new(x, y);
     }
 
     /// Distance and azimuth (+ left, degrees) of the target from the current pose.
     fn target_view(&self) -> (f64, f64, f64, f64) {
         let t = self.objects[self.target_index()];
         (
-            t.x_m,
-            t.y_m,
-            self.pose.distance_to(t.x_m, t.y_m),
-            wrap_signed(self.pose.relative_bearing(t.x_m, t.y_m)).to_degrees(),
+            t.position.x,
+            t.position.y,
+            self.pose.distance_to(&t.position),
+            wrap_signed(self.pose.relative_bearing(&t.position)).to_degrees(),
         )
     }
 
@@ -210,7 +206,7 @@ impl EchoVr {
         self.objects
             .iter()
             .enumerate()
-            .map(|(i, o)| (i, self.pose.distance_to(o.x_m, o.y_m)))
+            .map(|(i, o)| (i, self.pose.distance_to(&o.position)))
             .min_by(|a, b| a.1.total_cmp(&b.1))
     }
 

@@ -32,11 +32,12 @@ pub struct Boundary {
 
 impl Boundary {
     pub fn crossed(&self, pose: &Pose) -> bool {
-        let polar = pose.y_m.atan2(pose.x_m).to_degrees();
-        self.x_above_m.is_none_or(|v| pose.x_m > v)
-            && self.x_below_m.is_none_or(|v| pose.x_m < v)
-            && self.y_above_m.is_none_or(|v| pose.y_m > v)
-            && self.y_below_m.is_none_or(|v| pose.y_m < v)
+        let (x, y) = (pose.x_m(), pose.y_m());
+        let polar = y.atan2(x).to_degrees();
+        self.x_above_m.is_none_or(|v| x > v)
+            && self.x_below_m.is_none_or(|v| x < v)
+            && self.y_above_m.is_none_or(|v| y > v)
+            && self.y_below_m.is_none_or(|v| y < v)
             && self.polar_above_deg.is_none_or(|v| polar > v)
             && self.polar_below_deg.is_none_or(|v| polar < v)
     }

@@ -182,7 +182,7 @@ pub fn is_bail(rules: &LabelRules, track: &[TrackSample]) -> bool {
 /// Miss or wrong-way, by the last recorded y.
 pub fn side(track: &[TrackSample]) -> Label {
     match track.last() {
-        Some(s) if s.pose.y_m > 0.0 => Label::Miss,
+        Some(s) if s.pose.y_m() > 0.0 => Label::Miss,
         _ => Label::WrongWay,
     }
 }

@@ -8,6 +8,7 @@
 //! one-bin bump, a plant a three-bin bump. Every observation also carries the emission in
 //! bins 1–5, which the reference observation repeats so that cues can subtract it.
 
+use brooks::nalgebra::Point2;
 use brooks::spec::{StartSpec, Validate, Validator};
 use brooks::{
     BinauralEnvelope, Body, BodyModel, BodySpec, EnvError, EnvInfo, Environment, Event, GroundTruth, MotorCommand,
@@ -37,6 +38,11 @@ pub struct ToySpec {
 
 fn default_radius() -> f64 {
     0.4
+}
+
+/// A spec's `[x, y]` as a point.
+fn point([x, y]: [f64; 2]) -> Point2<f64> {
+    Point2::new(x, y)
 }
 
 impl Validate for ToySpec {
@@ -153,12 +159,12 @@ impl ToyWorld {
     }
 
     fn info(&self, event: Event) -> ToyInfo {
-        let [fx, fy] = self.spec.food;
+        let food = point(self.spec.food);
         ToyInfo {
             pose: self.pose,
             event,
-            food_distance_m: self.pose.distance_to(fx, fy),
-            food_azimuth_deg: self.pose.relative_bearing(fx, fy).to_degrees(),
+            food_distance_m: self.pose.distance_to(&food),
+            food_azimuth_deg: self.pose.relative_bearing(&food).to_degrees(),
         }
     }
 
@@ -169,9 +175,9 @@ impl ToyWorld {
         let pose = self.pose;
         let food = std::iter::once((self.spec.food, 1usize, 4.0));
         let plants = self.spec.plants.iter().map(|p| (*p, 3usize, 3.0));
-        for ([x, y], width, strength) in food.chain(plants) {
-            let r = pose.distance_to(x, y);
-            let a = pose.relative_bearing(x, y);
+        for (at, width, strength) in food.chain(plants) {
+            let r = pose.distance_to(&point(at));
+            let a = pose.relative_bearing(&point(at));
             if r > 2.5 || a.abs() > 45f64.to_radians() {
                 continue;
             }
@@ -227,15 +233,14 @@ impl Environment for ToyWorld {
         }
         self.pose = self.body.apply(self.pose, *action, 0.02);
         self.steps += 1;
-        let [fx, fy] = self.spec.food;
         let nearest_plant = self
             .spec
             .plants
             .iter()
             .enumerate()
-            .map(|(i, [x, y])| (i, self.pose.distance_to(*x, *y)))
+            .map(|(i, p)| (i, self.pose.distance_to(&point(*p))))
             .min_by(|a, b| a.1.total_cmp(&b.1));
-        let (event, reward) = if self.pose.distance_to(fx, fy) < self.spec.capture_radius_m {
+        let (event, reward) = if self.pose.distance_to(&point(self.spec.food)) < self.spec.capture_radius_m {
             (Event::Capture { object: 0 }, 2.0)
         } else if let Some((i, _)) = nearest_plant.filter(|(_, d)| *d < self.spec.collision_radius_m) {
             (Event::Collision { object: i + 1 }, -2.0)

@@ -44,11 +44,7 @@ fn hear(objects: &[Object], seed: u64) -> (EchoCues, BinauralEnvelope) {
 
 fn pole_at(distance: f64, azimuth_deg: f64) -> Object {
     let a = azimuth_deg.to_radians();
-    Object {
-        x_m: distance * a.cos(),
-        y_m: distance * a.sin(),
-        class: EchoClass::Pole,
-    }
+    Object::new(distance * a.cos(), distance * a.sin(), EchoClass::Pole)
 }
 
 #[test]
@@ -82,11 +78,7 @@ fn the_onset_distance_follows_the_pole() {
 
 #[test]
 fn a_plant_in_front_hides_the_pole_behind() {
-    let plant = Object {
-        x_m: 0.8,
-        y_m: 0.0,
-        class: EchoClass::Plant,
-    };
+    let plant = Object::new(0.8, 0.0, EchoClass::Plant);
     let mut synth = EchoSynth::new(bank(), SynthConfig::default());
     let mut wave = BinauralWaveform::zeros();
     synth
@@ -105,11 +97,7 @@ fn a_plant_in_front_hides_the_pole_behind() {
 fn with_nothing_in_view_the_output_is_a_measured_background() {
     let mut synth = EchoSynth::new(bank(), SynthConfig::default());
     let mut wave = BinauralWaveform::zeros();
-    let far = Object {
-        x_m: -3.0,
-        y_m: 0.0,
-        class: EchoClass::Plant,
-    };
+    let far = Object::new(-3.0, 0.0, EchoClass::Plant);
     synth
         .synthesize(
             &Pose::new(0.0, 0.0, 0.0),

@@ -2,15 +2,24 @@
 //! the objects within 2.5 m and ±45°, after occlusion by 5° bins.
 
 use crate::echo_bank::EchoClass;
+use brooks::nalgebra::Point2;
 use brooks::Pose;
 use serde::{Deserialize, Serialize};
 
-/// An object of an arena.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// An object of an arena: where it stands (m) and what it is.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Object {
-    pub x_m: f64,
-    pub y_m: f64,
+    pub position: Point2<f64>,
     pub class: EchoClass,
+}
+
+impl Object {
+    pub fn new(x_m: f64, y_m: f64, class: EchoClass) -> Self {
+        Self {
+            position: Point2::new(x_m, y_m),
+            class,
+        }
+    }
 }
 
 /// An object in view, in the bat's frame.
@@ -62,7 +71,8 @@ impl ViewConfig {
         out.clear();
         let heading_deg = pose.heading_deg();
         for (index, o) in objects.iter().enumerate() {
-            let (dx, dy) = (o.x_m - pose.x_m, o.y_m - pose.y_m);
+            let d = pose.offset_to(&o.position);
+            let (dx, dy) = (d.x, d.y);
             // The code's square pre-filter, then the distance.
             if dx.abs() > self.range_m || dy.abs() > self.range_m {
                 continue;
@@ -118,11 +128,7 @@ mod tests {
     use super::*;
 
     fn obj(x: f64, y: f64) -> Object {
-        Object {
-            x_m: x,
-            y_m: y,
-            class: EchoClass::Plant,
-        }
+        Object::new(x, y, EchoClass::Plant)
     }
 
     #[test]
