@@ -1,6 +1,6 @@
 //! Bodies: how a motor command moves a pose over one step.
 //!
-//! Both bodies integrate the way the reference code does (REFERENCE_MODEL §4.3): rotate
+//! Both bodies integrate the way the reference code does (docs/reference-model.md §4.3): rotate
 //! first, then translate along the NEW heading. The differential drive adds per-wheel
 //! gains, drawn once per episode, that turn a commanded (v, ω) into the (v′, ω′) a real
 //! robot with imperfect wheels would do (§4.4, paper eq. 2–4).

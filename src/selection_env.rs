@@ -1,7 +1,7 @@
 //! A Gymnasium-shaped environment whose action is *which loop drives*: the world, the
 //! agent's sensor, cues and loops, with the arbiter left to a learning algorithm.
 //!
-//! This is the strategy-selection problem of the reference model (REFERENCE_MODEL §6): the
+//! This is the strategy-selection problem of the reference model (docs/reference-model.md §6): the
 //! learner sees the percept, picks a loop, and the loop's command moves the body.
 
 use crate::agent::{Agent, AssemblyError, BoxedBehavior};

@@ -158,7 +158,7 @@ pub fn to_toml<T: Serialize>(spec: &T) -> Result<String, toml::ser::Error> {
 }
 
 /// A start pose with uniform jitter: x, y and heading each drawn independently from
-/// [−j, +j] around the nominal pose (REFERENCE_MODEL §5.4).
+/// [−j, +j] around the nominal pose (docs/reference-model.md §5.4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StartSpec {

@@ -1,7 +1,7 @@
 //! Units and the one conversion between the paper's per-step units and SI.
 //!
 //! The reference code moves the bat in metres *per step* and turns it in degrees *per
-//! step* at a call rate of 50 Hz (REFERENCE_MODEL §4). Brooks computes and stores SI units
+//! step* at a call rate of 50 Hz (docs/reference-model.md §4). Brooks computes and stores SI units
 //! (m/s, rad/s, s) everywhere; the functions here are the only place where the per-step
 //! units are converted, so that a loop written in the paper's units converts once, at its
 //! output.

@@ -48,6 +48,15 @@ impl FromStr for PolicySource {
     }
 }
 
+/// How the bat's SEN forms its observation, as its policy files describe it.
+pub fn observation() -> serde_json::Value {
+    serde_json::json!({
+        "features": 100,
+        "layout": "left ear bins 0-49, then right ear bins 0-49",
+        "percept": "cochlear envelope (docs/reference-model.md §2): 125-sample block means, bins < 0.75 set to 0, divided by 5.73",
+    })
+}
+
 /// A checked policy, ready to fly.
 #[derive(Clone, Debug)]
 pub struct Policy {

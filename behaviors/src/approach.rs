@@ -1,4 +1,4 @@
-//! The approach loop (action 1; REFERENCE_MODEL §4.2).
+//! The approach loop (action 1; docs/reference-model.md §4.2).
 //!
 //! Turn towards the louder ear at 2 °/step per dB of IID (100 °/s per dB), clipped at
 //! ±20 °/step (±1000 °/s), and slow down below 1 m: v = 1.5·d_e + 1 m/s for d_e < 1, else

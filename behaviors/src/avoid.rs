@@ -1,4 +1,4 @@
-//! The avoid loop (action 0; REFERENCE_MODEL §4.1, paper Fig. 3).
+//! The avoid loop (action 0; docs/reference-model.md §4.1, paper Fig. 3).
 //!
 //! Slow down and turn harder the nearer the echo, away from the louder ear:
 //!

@@ -1,4 +1,4 @@
-//! The interaural intensity difference cue (REFERENCE_MODEL §3, paper eq. 1).
+//! The interaural intensity difference cue (docs/reference-model.md §3, paper eq. 1).
 //!
 //! Sum each ear's background-subtracted envelope over a window of 10 bins (≈ 4.17 ms,
 //! 0.71 m) from the onset bin (bins 40–49 when the onset is ≥ 40), then IID =

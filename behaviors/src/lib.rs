@@ -1,5 +1,5 @@
 //! Sensorimotor loops and the cues they read, for the echolocating bat of Nguyen &
-//! Vanderelst (SSCI 2022), REFERENCE_MODEL §3–§4, `faithful` profile.
+//! Vanderelst (SSCI 2022), docs/reference-model.md §3–§4, `faithful` profile.
 //!
 //! - [`onset`]: echo-onset distance d_e, the first loud bin after background subtraction;
 //! - [`iid`]: interaural intensity difference over a 10-bin window from the onset;

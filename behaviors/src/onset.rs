@@ -1,4 +1,4 @@
-//! The echo-onset cue (REFERENCE_MODEL §3, code E `strategies.Locomotion.update_state`).
+//! The echo-onset cue (docs/reference-model.md §3, code E `strategies.Locomotion.update_state`).
 //!
 //! Per ear, subtract this episode's background envelope, then take the first bin above the
 //! threshold. The earlier of the two ears is the onset; the distance estimate d_e is read
@@ -18,7 +18,7 @@ pub const ONSET_DISTANCE_TABLE_M: [f64; 50] = [
 ];
 
 /// The cochlear normaliser of the reference code (glomax): observations are raw envelopes
-/// divided by 5.73 (REFERENCE_MODEL §2).
+/// divided by 5.73 (docs/reference-model.md §2).
 pub const GLOMAX: f64 = 5.73;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

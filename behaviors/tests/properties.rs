@@ -1,4 +1,4 @@
-//! Property tests of the bat's cues and loops (REFERENCE_MODEL §3–§4): the invariants a
+//! Property tests of the bat's cues and loops (docs/reference-model.md §3–§4): the invariants a
 //! user of the loops would state.
 
 use brooks::testkit::{check_behavior, cue_frame, ContractConfig};
@@ -7,7 +7,7 @@ use brooks_behaviors::onset::GLOMAX;
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues, ONSET_DISTANCE_TABLE_M};
 use proptest::prelude::*;
 
-/// The faithful emission background (raw units, bins 1–5; REFERENCE_MODEL §2), as a
+/// The faithful emission background (raw units, bins 1–5; docs/reference-model.md §2), as a
 /// normalised reference percept.
 fn emission_reference() -> BinauralEnvelope {
     let mut r = BinauralEnvelope::zeros(50);

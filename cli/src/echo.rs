@@ -3,7 +3,7 @@
 //! - `synth` writes raw recordings of one cell, as the microphone records them (emission leak,
 //!   object echo, noise), in the `.npy` format of the measured echoes (rows = repeats, 7000
 //!   samples at 300 kHz);
-//! - `envelope` runs the cochlea (REFERENCE_MODEL §2) over every row of such a file;
+//! - `envelope` runs the cochlea (docs/reference-model.md §2) over every row of such a file;
 //! - `bank export` writes a whole bank in the authors' layout (§1.2), from any of the three
 //!   bank sources of §11.1.
 //!
@@ -34,10 +34,10 @@ enum EchoCommand {
     /// Write N raw recordings of one object (or of the background) at one distance and azimuth
     /// as an N × 7000 float64 .npy, the format of the measured echoes.
     Synth(SynthArgs),
-    /// Run the cochlea (REFERENCE_MODEL §2) over every row of an N × 7000 .npy and print the
+    /// Run the cochlea (docs/reference-model.md §2) over every row of an N × 7000 .npy and print the
     /// 56 raw envelope bins and the 50-value observation of each row.
     Envelope(EnvelopeArgs),
-    /// Whole echo banks (REFERENCE_MODEL §1.2 grid).
+    /// Whole echo banks (docs/reference-model.md §1.2 grid).
     Bank(BankArgs),
 }
 
@@ -91,7 +91,7 @@ impl From<EarArg> for Ear {
 #[derive(clap::Args)]
 struct SynthArgs {
     /// Bank: procedural (any distance ≥ 0 m), measured:DIR or layout:DIR (reference grid only:
-    /// pole 0.25–2.5 m, plant 0.5–2.5 m in 0.25 m steps, REFERENCE_MODEL §1.2).
+    /// pole 0.25–2.5 m, plant 0.5–2.5 m in 0.25 m steps, docs/reference-model.md §1.2).
     #[arg(long, value_name = "BANK", default_value = "procedural")]
     bank: BankSpec,
     /// Object class.
@@ -159,7 +159,7 @@ pub fn run(args: &EchoArgs) -> Result<()> {
     }
 }
 
-/// Integer degrees within the grid's −45…45 (REFERENCE_MODEL §1.2): every bank source, the
+/// Integer degrees within the grid's −45…45 (docs/reference-model.md §1.2): every bank source, the
 /// procedural one included, keys its cells by whole degrees.
 fn azimuth_deg(azimuth: f64, grid: &BankGrid) -> std::result::Result<i32, String> {
     let (lo, hi) = (
@@ -173,7 +173,7 @@ fn azimuth_deg(azimuth: f64, grid: &BankGrid) -> std::result::Result<i32, String
     }
     if azimuth < lo as f64 || azimuth > hi as f64 {
         return Err(format!(
-            "--azimuth {azimuth}: outside the bank's field of {lo}…{hi}° (REFERENCE_MODEL §1.2)"
+            "--azimuth {azimuth}: outside the bank's field of {lo}…{hi}° (docs/reference-model.md §1.2)"
         ));
     }
     Ok(azimuth as i32)
@@ -201,7 +201,7 @@ fn distance_m(
     on_grid.iter().copied().find(|g| (g - d).abs() < 1e-9).ok_or_else(|| {
         let list: Vec<String> = on_grid.iter().map(|g| g.to_string()).collect();
         format!(
-            "{class} at {d} m is not on the reference grid of {bank} (REFERENCE_MODEL §1.2): \
+            "{class} at {d} m is not on the reference grid of {bank} (docs/reference-model.md §1.2): \
              {class} distances are {} m; use --bank procedural for other distances",
             list.join(", ")
         )

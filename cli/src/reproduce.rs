@@ -1,4 +1,4 @@
-//! `brooks reproduce`: the paper's Results section from one command (REFERENCE_MODEL §5.8,
+//! `brooks reproduce`: the paper's Results section from one command (docs/reference-model.md §5.8,
 //! §7) — every battery with the SEN, on all cores, deterministically; results with the
 //! paper's numbers beside ours; figures; traces. `--shard K/N` runs a part, `brooks merge`
 //! combines parts into what a single run writes.

@@ -1,5 +1,5 @@
 //! `brooks train SPEC --seed S --out DIR [--iterations N] [--resume DIR]`: the SEN's DQN
-//! training (REFERENCE_MODEL §6) on the EchoVR training environment, with checkpoints,
+//! training (docs/reference-model.md §6) on the EchoVR training environment, with checkpoints,
 //! metrics and the final policy file in DIR.
 
 use brooks_bat::training::{CurriculumEnv, Schedule};
@@ -133,7 +133,7 @@ pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
     let meta = PolicyMeta {
         architecture: spec.architecture.clone(),
         actions: assembly::loop_names().into_iter().map(|n| n.into_owned()).collect(),
-        observation: policy::bat_observation(),
+        observation: brooks_bat::policy::observation(),
         training_spec: schedule.text,
         seed: args.seed,
         iterations: trainer.iteration(),

@@ -120,7 +120,7 @@ fn envelope_json_holds_the_raw_bins_and_the_thresholded_observation() {
                 );
             }
         }
-        // The pole's packet at 1 m (REFERENCE_MODEL §2: bins 13–18 on the measured echoes).
+        // The pole's packet at 1 m (docs/reference-model.md §2: bins 13–18 on the measured echoes).
         assert!(
             row.observation[12..=16].iter().any(|v| *v > 0.0),
             "row {r}: {:?}",

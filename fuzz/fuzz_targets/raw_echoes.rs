@@ -1,4 +1,4 @@
-//! The cochlea (REFERENCE_MODEL §2) on arbitrary raw recordings: any `.npy` the reader accepts
+//! The cochlea (docs/reference-model.md §2) on arbitrary raw recordings: any `.npy` the reader accepts
 //! with 1–4 finite rows of 7000 samples must give finite envelope bins, a percept that is
 //! finite and ≥ 0, the same bins from a fresh cochlea as from one whose buffers were used
 //! before, and the same bins for a row whether it goes through the left or the right lane.

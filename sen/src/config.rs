@@ -1,5 +1,5 @@
 //! The training schedule as data (`specs/experiments/foraging-train.toml`), validated on load.
-//! Defaults are the faithful values of REFERENCE_MODEL §6; every improvement is a named
+//! Defaults are the faithful values of docs/reference-model.md §6; every improvement is a named
 //! option, off by default.
 
 use crate::network::{AdamConfig, Architecture, Loss};

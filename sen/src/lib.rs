@@ -1,4 +1,4 @@
-//! The strategy-selection network (SEN) of the reference model (REFERENCE_MODEL §6): a DQN
+//! The strategy-selection network (SEN) of the reference model (docs/reference-model.md §6): a DQN
 //! that picks, every step, which loop drives — as an [`Arbiter`] like any other — and its
 //! trainer.
 //!

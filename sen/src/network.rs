@@ -10,7 +10,7 @@ use rand::Rng as _;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-/// Layer sizes and head of the SEN (REFERENCE_MODEL §6: 100 → 128, 128, 128, 64 → 2).
+/// Layer sizes and head of the SEN (docs/reference-model.md §6: 100 → 128, 128, 128, 64 → 2).
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Architecture {

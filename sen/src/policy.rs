@@ -55,15 +55,6 @@ pub struct PolicyMeta {
     pub notes: BTreeMap<String, String>,
 }
 
-/// The observation of the reference bat's SEN.
-pub fn bat_observation() -> serde_json::Value {
-    serde_json::json!({
-        "features": 100,
-        "layout": "left ear bins 0-49, then right ear bins 0-49",
-        "percept": "cochlear envelope (REFERENCE_MODEL §2): 125-sample block means, bins < 0.75 set to 0, divided by 5.73",
-    })
-}
-
 fn tensor_names(layer: usize) -> (String, String) {
     (format!("layer{layer}.weight"), format!("layer{layer}.bias"))
 }
@@ -300,7 +291,7 @@ mod tests {
         let meta = PolicyMeta {
             architecture,
             actions: vec!["avoid".into(), "approach".into()],
-            observation: bat_observation(),
+            observation: serde_json::json!({ "features": 100 }),
             training_spec: "name = \"t\"\n".into(),
             seed: 1,
             iterations: 20_000,

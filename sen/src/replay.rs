@@ -1,4 +1,4 @@
-//! The uniform replay buffer (REFERENCE_MODEL §6: 500,000 transitions, uniform sampling).
+//! The uniform replay buffer (docs/reference-model.md §6: 500,000 transitions, uniform sampling).
 //!
 //! Observations are stored once, in a ring of slots: slot k holds o_k and, when a step left
 //! it, the action, reward and end flag of that step; its successor slot holds o_{k+1}. A

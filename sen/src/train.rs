@@ -1,4 +1,4 @@
-//! The faithful DQN trainer of the SEN (REFERENCE_MODEL §6), in one place and in the order it
+//! The faithful DQN trainer of the SEN (docs/reference-model.md §6), in one place and in the order it
 //! runs, after CleanRL's `dqn.py`: seeding, buffer, warm-up, the loop (act ε-greedily, store,
 //! sample, TD target, gradient step, target update), evaluation and early stop, checkpoints.
 //!

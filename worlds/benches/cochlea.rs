@@ -1,4 +1,4 @@
-//! Criterion benchmarks of the cochlea (REFERENCE_MODEL §2): both ears of one call, and
+//! Criterion benchmarks of the cochlea (docs/reference-model.md §2): both ears of one call, and
 //! the summation filter of echo synthesis.
 
 use brooks::Sensor;

@@ -1,4 +1,4 @@
-//! Criterion benchmarks of one step of the training environment (REFERENCE_MODEL §5–§6):
+//! Criterion benchmarks of one step of the training environment (docs/reference-model.md §5–§6):
 //! echo synthesis, cochlea, cues, both loops, body and checks, with random actions and the
 //! resets the episodes need. The bank is warmed first, so the figure is the steady state.
 

@@ -1,4 +1,4 @@
-//! The arenas of the reference model (REFERENCE_MODEL §5.1–§5.2): plants in the plane.
+//! The arenas of the reference model (docs/reference-model.md §5.1–§5.2): plants in the plane.
 
 use crate::echo_bank::EchoClass;
 use crate::synthesis::Object;

@@ -1,5 +1,5 @@
 //! Batteries: many episodes of one experiment, on all cores, deterministically, labelled by
-//! the experiment's protocol (REFERENCE_MODEL §5.8).
+//! the experiment's protocol (docs/reference-model.md §5.8).
 //!
 //! Episode `k` of a battery runs with seed node `root.child("episode").index(k)`, whatever
 //! the thread that runs it, so results do not depend on the number of threads. Protocols that

@@ -1,4 +1,4 @@
-//! The cochlear model (REFERENCE_MODEL §2; code E `ears_model.cochlear_model` and
+//! The cochlear model (docs/reference-model.md §2; code E `ears_model.cochlear_model` and
 //! `echo_transform_utils.echo2envelope_z`), as a [`Sensor`] so another cochlea can be
 //! swapped in.
 //!

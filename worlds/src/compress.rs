@@ -1,5 +1,5 @@
 //! The cochlea's compression: half-wave rectification, then x ↦ x^p (p = 0.4,
-//! REFERENCE_MODEL §2 step 4), for every sample of both ears of every call.
+//! docs/reference-model.md §2 step 4), for every sample of both ears of every call.
 //!
 //! `f64::powf` is a libm call per sample and was the largest cost of a call. Here
 //! x = m·2^e is split into its exponent and mantissa: 2^(p·e) comes from a table of the 2046

@@ -1,4 +1,4 @@
-//! EchoVR: the bat's world (REFERENCE_MODEL §5), an [`Environment`] whose action is a motor
+//! EchoVR: the bat's world (docs/reference-model.md §5), an [`Environment`] whose action is a motor
 //! command and whose observation is the binaural recording at the bat's pose.
 //!
 //! One step, in the reference order (§5.6): move the body (rotate, then translate); find the
@@ -140,7 +140,7 @@ impl EchoVr {
 
     /// Change the task (food areas, levels, limits, rewards) and the start for later resets,
     /// in the middle of an episode if need be: a training curriculum does so without a
-    /// reset (REFERENCE_MODEL §6). The current food stays where it is until it is caught.
+    /// reset (docs/reference-model.md §6). The current food stays where it is until it is caught.
     pub fn set_task(&mut self, task: &TaskSpec, start: &StartSpec) {
         self.task = task.clone();
         self.start = *start;

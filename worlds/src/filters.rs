@@ -1,6 +1,6 @@
 //! Causal IIR filters in transposed direct form II, zero initial state, output length =
 //! input length: scipy's `lfilter(b, a, x)`, which the reference code uses everywhere
-//! (REFERENCE_MODEL §1.5, §2). Coefficients are scipy's Butterworth designs, copied to full
+//! (docs/reference-model.md §1.5, §2). Coefficients are scipy's Butterworth designs, copied to full
 //! precision from `tests/fixtures/synthetic/filters.json` (written by `generate.py` there);
 //! `worlds/tests/cochlea_golden.rs` holds them to that file bit for bit and the filters to
 //! scipy's output.

@@ -1,4 +1,4 @@
-//! The gammatone filter of the cochlea (REFERENCE_MODEL §2 step 2), computed recursively and
+//! The gammatone filter of the cochlea (docs/reference-model.md §2 step 2), computed recursively and
 //! exactly equal to scipy's `gammatone(fc, 'fir', fs)` (order 4, 4500 taps at 300 kHz).
 //!
 //! scipy's FIR is h[n] = K·n³·rⁿ·cos(θn) with r = exp(−2π·b/fs), θ = 2π·fc/fs, b = 1.019·ERB(fc)

@@ -1,6 +1,6 @@
 //! Worlds for Brooks agents.
 //!
-//! EchoVR, the simulated world of the reference bat (REFERENCE_MODEL §1, §2, §5):
+//! EchoVR, the simulated world of the reference bat (docs/reference-model.md §1, §2, §5):
 //! - [`echo_bank`]: reference echoes on the §1.2 grid from three sources (procedural,
 //!   measured, the authors' folder layout), cached lazily;
 //! - [`synthesis`]: the echo of one call at a pose (§1.3–§1.5);

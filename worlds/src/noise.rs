@@ -1,4 +1,4 @@
-//! Gaussian noise in bulk, for the artificial background of every call (REFERENCE_MODEL §1.5:
+//! Gaussian noise in bulk, for the artificial background of every call (docs/reference-model.md §1.5:
 //! 2 × 6418 samples of N(μ, σ) per call, more random numbers than everything else together).
 //!
 //! Written by hand because the per-sample generators of `rand_distr` (ziggurat on a

@@ -1,4 +1,4 @@
-//! Outcome labels of the test protocols (REFERENCE_MODEL §5.8; notebooks
+//! Outcome labels of the test protocols (docs/reference-model.md §5.8; notebooks
 //! `Analyze_1000_eps_of_donut.ipynb` and `Analyze_1000_eps_of_SOMETHING.ipynb`).
 //!
 //! Labels are computed from the *recorded* track — the state before each action, as the

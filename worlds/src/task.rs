@@ -1,4 +1,4 @@
-//! Food (or trap) placement and the level structure of the task (REFERENCE_MODEL §5.3–§5.4).
+//! Food (or trap) placement and the level structure of the task (docs/reference-model.md §5.3–§5.4).
 
 use crate::arena::ArenaKind;
 use brooks::spec::{Validate, Validator};
@@ -72,7 +72,7 @@ pub struct TaskSpec {
     pub food_reward: f64,
     pub collision_reward: f64,
     /// The first observation of an episode is all zeros (the code clears the echo buffer at
-    /// reset and does not recompute it; REFERENCE_MODEL §5.7).
+    /// reset and does not recompute it; docs/reference-model.md §5.7).
     #[serde(default = "yes")]
     pub zero_first_observation: bool,
 }
@@ -132,7 +132,7 @@ fn draw_candidate(arena: ArenaKind, rng: &mut Rng) -> (f64, f64) {
 
 impl Placement {
     /// The target position for `level`. Continuous uniform sampling inside the area (the
-    /// code's finite candidate list is an implementation detail; REFERENCE_MODEL Q14).
+    /// code's finite candidate list is an implementation detail; docs/reference-model.md Q14).
     pub fn position(&self, arena: ArenaKind, level: u32, rng: &mut Rng) -> (f64, f64) {
         match self {
             Placement::Fixed([x, y]) => (*x, *y),

@@ -16,7 +16,7 @@ use brooks::{
 };
 use serde::{Deserialize, Serialize};
 
-/// Raw envelope of the emission, bins 1–5 (REFERENCE_MODEL §2), before the ÷5.73.
+/// Raw envelope of the emission, bins 1–5 (docs/reference-model.md §2), before the ÷5.73.
 const EMISSION: [(usize, f64); 5] = [(1, 3.15), (2, 5.10), (3, 2.89), (4, 1.87), (5, 1.02)];
 const GLOMAX: f64 = 5.73;
 const BIN_M: f64 = 0.070_833;

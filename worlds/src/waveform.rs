@@ -1,5 +1,5 @@
 //! The raw binaural recording: what the two microphones of the sonar head record in one call
-//! (REFERENCE_MODEL §1.1), the stimulus EchoVR hands to the bat's cochlea.
+//! (docs/reference-model.md §1.1), the stimulus EchoVR hands to the bat's cochlea.
 
 use serde::{Deserialize, Serialize};
 
@@ -60,7 +60,7 @@ mod tests {
         assert_eq!(sample_at_range(range_of_sample_m(1234)), 1234);
         assert_eq!(sample_at_range(-1.0), 0);
         assert_eq!(sample_at_range(100.0), SAMPLES - 1);
-        // The emission leak peaks at sample 150, 0.086 m (REFERENCE_MODEL §1.1).
+        // The emission leak peaks at sample 150, 0.086 m (docs/reference-model.md §1.1).
         assert!((range_of_sample_m(150) - 0.0856).abs() < 1e-3);
     }
 }

@@ -1,5 +1,5 @@
 //! Calibration of the procedural bank against the real echoes of `../shared/echoes`
-//! (REFERENCE_MODEL §11.1). Prints the synthetic figures beside the real ones and checks them:
+//! (docs/reference-model.md §11.1). Prints the synthetic figures beside the real ones and checks them:
 //! raw-signal figures (onset, peak, spread, noise floor) and the envelope after the cochlea,
 //! at the fitted distances (0.5 and 1 m) and, against the measured bank (the real recordings
 //! moved by the §1.4 rule), at distances the generator was not fitted on.

@@ -1,4 +1,4 @@
-//! Echo synthesis end to end (REFERENCE_MODEL §1.3–§1.5, Q12): through the cochlea and the
+//! Echo synthesis end to end (docs/reference-model.md §1.3–§1.5, Q12): through the cochlea and the
 //! bat's cues, on the embedded procedural bank.
 
 use brooks::{BinauralEnvelope, CueExtractor, Environment, Pose, SeedTree, Sensor};

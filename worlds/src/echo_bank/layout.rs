@@ -1,5 +1,5 @@
 //! The reference-layout echo source: a bank stored the way the authors stored theirs
-//! (REFERENCE_MODEL §1.2), `<class>/<DIST>_<AZ>/{left,right}.npy`, one float64 file per ear
+//! (docs/reference-model.md §1.2), `<class>/<DIST>_<AZ>/{left,right}.npy`, one float64 file per ear
 //! with one row per repeat and 7000 samples per row.
 //!
 //! Opening checks only that every file of the grid is there, so that a bank with a hole fails

@@ -1,5 +1,5 @@
 //! The measured bank: real recordings in the `../shared/echoes` format (one ear, object at
-//! 0°, a few distances), extended over the §1.2 grid (REFERENCE_MODEL §11.1).
+//! 0°, a few distances), extended over the §1.2 grid (docs/reference-model.md §11.1).
 //!
 //! - An object cell (class, r, az) takes the recording of that class at the nearest measured
 //!   distance r_m, cuts the class's window of r_m (§1.4), moves it to r by the §1.4 rule

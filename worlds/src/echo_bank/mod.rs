@@ -1,4 +1,4 @@
-//! Echo banks: reference recordings on the grid of REFERENCE_MODEL §1.2, from one of three
+//! Echo banks: reference recordings on the grid of docs/reference-model.md §1.2, from one of three
 //! interchangeable sources (§11.1), behind one interface.
 //!
 //! | source | what it is |
@@ -85,7 +85,7 @@ pub struct BankGrid {
 }
 
 impl BankGrid {
-    /// The grid of REFERENCE_MODEL §1.2: pole 0.25–2.5 m, plant 0.5–2.5 m (0.25 m steps),
+    /// The grid of docs/reference-model.md §1.2: pole 0.25–2.5 m, plant 0.5–2.5 m (0.25 m steps),
     /// background at 0 m, azimuths −45…45° in 1° steps.
     pub fn reference() -> Self {
         Self {

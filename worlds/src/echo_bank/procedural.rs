@@ -1,4 +1,4 @@
-//! The embedded default bank: a physically based echo generator (REFERENCE_MODEL §11.1).
+//! The embedded default bank: a physically based echo generator (docs/reference-model.md §11.1).
 //!
 //! Each recording is what one microphone of the sonar head records for one call:
 //!
@@ -100,7 +100,7 @@ impl FloorPath {
 /// `floor_db`: with 15 dB and axes at ±30°, the interaural level difference grows by about
 /// 0.9 dB per degree (≈ 18 dB at 20°). With the approach loop's faithful turn law (2 °/step
 /// per dB of the compressed IID) this steers onto a pole before contact; the 5 dB tried
-/// first left the bat passing poles at 50–85° (REFERENCE_MODEL Q12; see the closing notes of
+/// first left the bat passing poles at 50–85° (docs/reference-model.md Q12; see the closing notes of
 /// the SEN issue).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -1,4 +1,4 @@
-//! Echo synthesis per call (REFERENCE_MODEL §1.3–§1.5, code E `get_total_echo`): the
+//! Echo synthesis per call (docs/reference-model.md §1.3–§1.5, code E `get_total_echo`): the
 //! binaural recording the bat would make at a pose, built from a bank's reference echoes.
 //!
 //! For each object in view ([`view`]): pick the reference distance just below it
@@ -131,7 +131,7 @@ impl EchoSynth {
     }
 
     /// The artificial background alone (no band-pass): what the reference code subtracts in
-    /// its cues (REFERENCE_MODEL §3), drawn at each reset.
+    /// its cues (docs/reference-model.md §3), drawn at each reset.
     pub fn artificial_background(&mut self, rng: &mut Rng, out: &mut BinauralWaveform) -> Result<(), BankError> {
         out.clear();
         self.add_artificial_background(rng, out)

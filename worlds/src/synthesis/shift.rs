@@ -1,4 +1,4 @@
-//! Moving a reference echo from its recorded distance to the object's (REFERENCE_MODEL §1.4):
+//! Moving a reference echo from its recorded distance to the object's (docs/reference-model.md §1.4):
 //! the snippet cut from window [s, e) of a recording at r_ref is pasted at the sample nearest
 //! to range (window start + r − r_ref), with two-way atmospheric absorption
 //! 10^(−α·2(r − r_ref)/20) (α = 1.31 dB/m) and per-sample geometric spreading

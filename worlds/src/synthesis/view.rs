@@ -1,4 +1,4 @@
-//! What the bat hears in one call (REFERENCE_MODEL §1.3, code E `envs_utils.get_objects_inView`):
+//! What the bat hears in one call (docs/reference-model.md §1.3, code E `envs_utils.get_objects_inView`):
 //! the objects within 2.5 m and ±45°, after occlusion by 5° bins.
 
 use crate::echo_bank::EchoClass;

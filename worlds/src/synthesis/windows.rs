@@ -1,4 +1,4 @@
-//! The windows ("masks") of the reference echoes (REFERENCE_MODEL §1.4, code E and W
+//! The windows ("masks") of the reference echoes (docs/reference-model.md §1.4, code E and W
 //! `Setting.py`): which part of a recording at reference distance r_ref is the pole's main
 //! packet, its second ("reverb") packet, or the plant's echo. Distances are one-way ranges in
 //! metres; a window [start, end) becomes samples by the nearest sample of the range axis.
