@@ -3,8 +3,8 @@
 
 use crate::arbiter::{Arbiter, ArbiterInput, Choice, Decision, GroundTruth, Reasons};
 use crate::behavior::{Behavior, BehaviorContext};
-use crate::cue::CueExtractor;
-use crate::lifecycle::{Lifecycle, LifecycleEvent, LifecycleKind, LoopStatus};
+use crate::cue::{CueContext, CueExtractor};
+use crate::lifecycle::{Lifecycle, LifecycleEvent, LifecycleKind, LoopEnding, LoopStatus};
 use crate::motor::MotorCommand;
 use crate::seed::{Rng, SeedTree};
 use crate::sensor::Sensor;
@@ -29,6 +29,8 @@ pub enum AssemblyError {
     },
     #[error("the step length must be positive and finite, got {0} s")]
     BadStep(f64),
+    #[error("loop `{name}` cannot run at steps of {dt_s} s: {reason}")]
+    Step { name: String, dt_s: f64, reason: String },
     #[error(transparent)]
     Registry(#[from] crate::registry::RegistryError),
 }
@@ -84,6 +86,12 @@ pub struct Agent<S: Sensor, X: CueExtractor<S::Percept>, A> {
     decision: Decision,
     command: MotorCommand,
     lifecycle: Lifecycle,
+    /// Endings the loops reported at this step's proposals.
+    endings: Vec<(usize, LoopEnding)>,
+    /// The loop that drove at the previous step (`None` at the first step or after fusion).
+    driver: Option<usize>,
+    /// The command the body executed at the previous step (the efference copy).
+    executed: Option<MotorCommand>,
     streams: Streams,
     step: u64,
 }
@@ -114,6 +122,13 @@ where
                 return Err(AssemblyError::DuplicateLoop(n.to_string()));
             }
         }
+        for (behavior, name) in loops.iter().zip(&names) {
+            behavior.check_step(dt_s).map_err(|reason| AssemblyError::Step {
+                name: name.to_string(),
+                dt_s,
+                reason,
+            })?;
+        }
         arbiter.accepts(&names).map_err(|reason| AssemblyError::Rejected {
             arbiter: arbiter.name().into_owned(),
             loops: names.iter().map(|n| n.to_string()).collect(),
@@ -136,6 +151,9 @@ where
             decision: Decision::select(0, Reasons::default()),
             command: MotorCommand::STOP,
             lifecycle: Lifecycle::new(n),
+            endings: Vec::with_capacity(n),
+            driver: None,
+            executed: None,
             streams,
             step: 0,
         })
@@ -159,14 +177,23 @@ where
         self.loops.iter_mut().for_each(|b| b.reset());
         self.arbiter.reset();
         self.lifecycle.reset();
+        self.endings.clear();
+        self.driver = None;
+        self.executed = None;
         self.step = 0;
     }
 
-    /// Rules 1–2: sense the stimulus, then extract the cue frame from the new percept.
+    /// Rules 1–2: sense the stimulus, then extract the cue frame from the new percept (with
+    /// the efference copy of the previous step, rule 2b).
     pub fn perceive(&mut self, stimulus: &S::Stimulus) {
         self.sensor.sense(stimulus, &mut self.percept);
-        self.cue_extractor
-            .extract(&self.percept, &mut self.streams.cues, &mut self.cues);
+        let mut ctx = CueContext {
+            step: self.step,
+            dt_s: self.dt_s,
+            executed: self.executed,
+            rng: &mut self.streams.cues,
+        };
+        self.cue_extractor.extract(&self.percept, &mut ctx, &mut self.cues);
     }
 
     /// Rules 3–5: every loop proposes, the arbiter decides, the lifecycle moves. Returns the
@@ -201,29 +228,20 @@ where
         events
     }
 
+    /// The loop that drove at the previous step (rule 4).
     fn previous(&self) -> Option<usize> {
-        let mut active = self
-            .lifecycle
-            .status()
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| **s == LoopStatus::Active);
-        match (active.next(), active.next()) {
-            (Some((i, _)), None) => Some(i),
-            _ => None,
-        }
+        self.driver
     }
 
     fn propose_all(&mut self) {
         let status = self.lifecycle.status();
+        self.endings.clear();
         for (i, (b, rng)) in self.loops.iter_mut().zip(self.streams.loops.iter_mut()).enumerate() {
-            let mut ctx = BehaviorContext {
-                step: self.step,
-                dt_s: self.dt_s,
-                status: status[i],
-                rng,
-            };
+            let mut ctx = BehaviorContext::new(self.step, self.dt_s, status[i], self.executed, rng);
             self.proposals[i] = b.propose(&self.cues, &mut ctx);
+            if let Some(ending) = ctx.ending() {
+                self.endings.push((i, ending));
+            }
         }
     }
 
@@ -253,12 +271,28 @@ where
                 LifecycleKind::Activated => self.loops[e.loop_index].on_activated(),
                 LifecycleKind::Cancelled => self.loops[e.loop_index].on_cancelled(),
                 LifecycleKind::Finished => self.loops[e.loop_index].on_finished(),
+                LifecycleKind::Succeeded | LifecycleKind::Failed => {}
             }
         }
+        // Rule 5b: a loop that drives at this step and reported an ending ends its work; a
+        // resting loop's report is ignored.
+        for &(i, ending) in &self.endings {
+            self.lifecycle.end(i, ending);
+        }
+        self.driver = decision.selected();
+        self.executed = Some(command);
         self.decision = decision;
         self.command = command;
         self.step += 1;
         command
+    }
+
+    /// The ending a driving loop reported at this step, if any (rule 5b).
+    pub fn ending(&self) -> Option<(usize, LoopEnding)> {
+        self.lifecycle
+            .events()
+            .iter()
+            .find_map(|e| e.kind.ending().map(|ending| (e.loop_index, ending)))
     }
 
     pub fn percept(&self) -> &S::Percept {
@@ -279,6 +313,10 @@ where
     }
     pub fn command(&self) -> MotorCommand {
         self.command
+    }
+    /// The command executed at the previous step, as the loops and cue extractor see it.
+    pub fn executed(&self) -> Option<MotorCommand> {
+        self.executed
     }
     pub fn lifecycle_events(&self) -> &[LifecycleEvent] {
         self.lifecycle.events()

@@ -1,6 +1,6 @@
 //! `Behavior`: a sensorimotor loop, cues → motor command.
 
-use crate::lifecycle::LoopStatus;
+use crate::lifecycle::{LoopEnding, LoopStatus};
 use crate::motor::{CommandBounds, MotorCommand};
 use crate::seed::Rng;
 use std::borrow::Cow;
@@ -10,17 +10,54 @@ use std::borrow::Cow;
 pub struct BehaviorContext<'a> {
     /// Steps since the episode began (0 for the first decision).
     pub step: u64,
-    /// Seconds per step.
+    /// Seconds per step: the experiment's, the one the world moves the body by.
     pub dt_s: f64,
     /// Whether this loop drove the body at the previous step.
     pub status: LoopStatus,
+    /// The efference copy: the command the body executed at the previous step (the driving
+    /// loop's proposal or the fused command; `None` at the first step). A loop that integrates
+    /// its own motion (dead reckoning) reads this, not its own last proposal, which another
+    /// loop may have overridden (`specs/semantics.md`, rule 3b).
+    pub executed: Option<MotorCommand>,
     /// This loop's own random stream (derived from the episode seed and the loop's name).
     pub rng: &'a mut Rng,
+    ending: Option<LoopEnding>,
+}
+
+impl<'a> BehaviorContext<'a> {
+    pub fn new(step: u64, dt_s: f64, status: LoopStatus, executed: Option<MotorCommand>, rng: &'a mut Rng) -> Self {
+        Self {
+            step,
+            dt_s,
+            status,
+            executed,
+            rng,
+            ending: None,
+        }
+    }
+
+    /// Say that this loop reached its goal. Takes effect if the loop drives at this step:
+    /// the trace records `succeeded`, the loop rests afterwards, and a task may end the
+    /// episode on it (`specs/semantics.md`, rule 5b).
+    pub fn succeed(&mut self) {
+        self.ending = Some(LoopEnding::Succeeded);
+    }
+
+    /// Say that this loop cannot reach its goal (as [`BehaviorContext::succeed`]).
+    pub fn fail(&mut self) {
+        self.ending = Some(LoopEnding::Failed);
+    }
+
+    /// The ending the loop reported at this step, if any.
+    pub fn ending(&self) -> Option<LoopEnding> {
+        self.ending
+    }
 }
 
 /// A sensorimotor loop. The one required method computes a command from the cue frame; the
 /// lifecycle hooks are called by the framework (never by the loop itself) and default to
-/// doing nothing.
+/// doing nothing. A loop that can finish its work says so through its context
+/// ([`BehaviorContext::succeed`], [`BehaviorContext::fail`]).
 ///
 /// Contract (checked by `testkit::check_behavior`): commands are finite and inside
 /// [`Behavior::bounds`]; equal cue sequences and equal random streams give equal commands.
@@ -36,6 +73,12 @@ pub trait Behavior<F> {
     /// The range its commands stay in.
     fn bounds(&self) -> CommandBounds {
         CommandBounds::UNBOUNDED
+    }
+
+    /// Checked when an agent is assembled: can this loop run at steps of `dt_s` seconds? A
+    /// loop whose laws are written per step (the reference bat's, at 50 Hz) refuses others.
+    fn check_step(&self, _dt_s: f64) -> Result<(), String> {
+        Ok(())
     }
 
     /// Start of an episode: drop all state.
@@ -58,6 +101,9 @@ impl<F, B: Behavior<F> + ?Sized> Behavior<F> for Box<B> {
     }
     fn bounds(&self) -> CommandBounds {
         (**self).bounds()
+    }
+    fn check_step(&self, dt_s: f64) -> Result<(), String> {
+        (**self).check_step(dt_s)
     }
     fn reset(&mut self) {
         (**self).reset()

@@ -1,5 +1,6 @@
 //! `Cue`: percept → one typed, unit-carrying value; and the frame that holds an agent's cues.
 
+use crate::motor::MotorCommand;
 use crate::seed::Rng;
 use serde::Serialize;
 use std::fmt::Debug;
@@ -17,6 +18,18 @@ pub trait Cue<I: ?Sized> {
     fn extract(&mut self, input: &I, rng: &mut Rng) -> Self::Value;
 }
 
+/// What kind of number a cue is, for tools that generate or display frames (the test kit
+/// draws a flag as 0 or 1, not as a uniform float that is nearly never 0).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CueKind {
+    /// Any real value.
+    Continuous,
+    /// A whole number (a bin index).
+    Integer,
+    /// 0 or 1.
+    Flag,
+}
+
 /// The frame of all cues an agent computes in one step. Loops and arbiters read it typed;
 /// rules written as data (thresholds in a spec) and traces read it by name.
 pub trait CueFrame: Clone + Debug + Default + Serialize {
@@ -28,6 +41,25 @@ pub trait CueFrame: Clone + Debug + Default + Serialize {
     fn index_of(name: &str) -> Option<usize> {
         Self::NAMES.iter().position(|n| *n == name)
     }
+
+    /// The kind of cue `index` (continuous unless the frame says otherwise).
+    fn kind(_index: usize) -> CueKind {
+        CueKind::Continuous
+    }
+}
+
+/// What the framework hands a cue extractor each step, besides the percept.
+pub struct CueContext<'a> {
+    /// Steps since the episode began (0 for the first extraction).
+    pub step: u64,
+    /// Seconds per step.
+    pub dt_s: f64,
+    /// The efference copy: the command the body executed at the previous step (`None` at the
+    /// first step), for cues that predict or integrate self-motion (`specs/semantics.md`,
+    /// rule 2b).
+    pub executed: Option<MotorCommand>,
+    /// The extractor's own random stream.
+    pub rng: &'a mut Rng,
 }
 
 /// Computes an agent's whole cue frame from its percept. Cues that depend on other cues
@@ -35,5 +67,15 @@ pub trait CueFrame: Clone + Debug + Default + Serialize {
 pub trait CueExtractor<P> {
     type Frame: CueFrame;
     fn reset(&mut self, _reference: Option<&P>) {}
-    fn extract(&mut self, percept: &P, rng: &mut Rng, frame: &mut Self::Frame);
+    fn extract(&mut self, percept: &P, ctx: &mut CueContext<'_>, frame: &mut Self::Frame);
+}
+
+impl<P, X: CueExtractor<P> + ?Sized> CueExtractor<P> for Box<X> {
+    type Frame = X::Frame;
+    fn reset(&mut self, reference: Option<&P>) {
+        (**self).reset(reference)
+    }
+    fn extract(&mut self, percept: &P, ctx: &mut CueContext<'_>, frame: &mut Self::Frame) {
+        (**self).extract(percept, ctx, frame)
+    }
 }

@@ -69,6 +69,8 @@ pub enum Event {
     Capture { object: usize },
     /// The body touched an obstacle.
     Collision { object: usize },
+    /// The body touched a goal (a flower to dock at): the task judges how.
+    Contact { object: usize },
     /// The body crossed a named boundary of the test area.
     Boundary { name: Cow<'static, str> },
     /// A step or time limit ended the episode.

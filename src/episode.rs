@@ -5,10 +5,12 @@ use crate::agent::Agent;
 use crate::arbiter::Arbiter;
 use crate::cue::CueExtractor;
 use crate::env::{EnvError, EnvInfo, Environment};
+use crate::lifecycle::{LifecycleEvent, LoopEnding};
 use crate::motor::MotorCommand;
 use crate::seed::SeedTree;
 use crate::sensor::Sensor;
 use crate::trace::{loop_names, EpisodeEnd, EpisodeHeader, StepRecord, TraceError, TraceSink};
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 #[derive(Debug, Error)]
@@ -17,6 +19,68 @@ pub enum EpisodeError {
     Env(#[from] EnvError),
     #[error(transparent)]
     Trace(#[from] TraceError),
+    #[error("the task ends episodes on loop `{0}`, which the agent does not have (it has {1:?})")]
+    UnknownLoop(String, Vec<String>),
+}
+
+/// "End the episode when loop `loop` ends its work (with `ending`, or either)": how a task
+/// ends an episode on a loop's own verdict, e.g. a docking loop that says it docked
+/// (`specs/semantics.md`, rule 8b). Specs write it `{ loop = "dock", ending = "succeeded" }`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EndOnLoop {
+    #[serde(rename = "loop")]
+    pub loop_name: String,
+    /// `None`: either ending.
+    #[serde(default)]
+    pub ending: Option<LoopEnding>,
+}
+
+impl EndOnLoop {
+    fn matches(&self, loop_name: &str, ending: LoopEnding) -> bool {
+        self.loop_name == loop_name && self.ending.is_none_or(|e| e == ending)
+    }
+}
+
+/// How the runner ends an episode besides the world's own flags.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct EpisodeRules {
+    /// Safety cap for worlds without their own limit; hitting it truncates the episode.
+    pub max_steps: u64,
+    /// Loop endings that terminate the episode.
+    pub end_on: Vec<EndOnLoop>,
+}
+
+impl EpisodeRules {
+    /// At most `max_steps` steps, no loop endings.
+    pub fn capped(max_steps: u64) -> Self {
+        Self {
+            max_steps,
+            end_on: Vec::new(),
+        }
+    }
+
+    /// Refuse rules that name a loop the agent does not have.
+    pub fn check(&self, loop_names: &[String]) -> Result<(), EpisodeError> {
+        match self.end_on.iter().find(|r| !loop_names.contains(&r.loop_name)) {
+            Some(r) => Err(EpisodeError::UnknownLoop(r.loop_name.clone(), loop_names.to_vec())),
+            None => Ok(()),
+        }
+    }
+
+    /// The ending at this step that terminates the episode, if any.
+    pub fn loop_ending<'a>(
+        &self,
+        names: &[std::borrow::Cow<'static, str>],
+        events: &'a [LifecycleEvent],
+    ) -> Option<&'a LifecycleEvent> {
+        events.iter().find(|e| {
+            e.kind
+                .ending()
+                .zip(names.get(e.loop_index))
+                .is_some_and(|(ending, name)| self.end_on.iter().any(|r| r.matches(name, ending)))
+        })
+    }
 }
 
 /// The summary of an episode, with the world's last info.
@@ -32,16 +96,14 @@ pub fn episode_seeds(episode_seed: SeedTree) -> (u64, SeedTree) {
     (episode_seed.child("world").value(), episode_seed.child("agent"))
 }
 
-/// Run one episode to its end (terminated or truncated by the world).
-///
-/// `max_steps` is a safety cap for worlds without their own limit; when it is hit the
-/// episode is reported as truncated.
+/// Run one episode to its end: terminated or truncated by the world, truncated at
+/// `rules.max_steps`, or terminated by a loop ending the rules name.
 pub fn run_episode<E, S, X, A, T>(
     agent: &mut Agent<S, X, A>,
     env: &mut E,
     episode: u64,
     seed: SeedTree,
-    max_steps: u64,
+    rules: &EpisodeRules,
     label: &str,
     sink: &mut T,
 ) -> Result<EpisodeSummary<E::Info>, EpisodeError>
@@ -54,10 +116,12 @@ where
     T: TraceSink<S::Percept, X::Frame, E::Info>,
 {
     let (world_seed, agent_seed) = episode_seeds(seed);
+    let names = loop_names(agent.loop_names());
+    rules.check(&names)?;
     sink.begin_episode(&EpisodeHeader {
         episode,
         seed: seed.value(),
-        loops: loop_names(agent.loop_names()),
+        loops: names,
         arbiter: agent.arbiter().name().into_owned(),
         label: label.to_owned(),
     })?;
@@ -77,7 +141,13 @@ where
         info = transition.info;
         total_reward += reward;
         steps += 1;
-        let truncated = truncated || (!terminated && steps >= max_steps);
+        // Rule 8b: a loop ending the task names terminates the episode (unless the world
+        // already ended it).
+        let loop_ending = (!terminated && !truncated)
+            .then(|| rules.loop_ending(agent.loop_names(), agent.lifecycle_events()).copied())
+            .flatten();
+        let terminated = terminated || loop_ending.is_some();
+        let truncated = truncated || (!terminated && steps >= rules.max_steps);
         sink.record(&StepRecord {
             episode,
             step: steps - 1,
@@ -101,6 +171,7 @@ where
                 terminated,
                 truncated,
                 lifecycle,
+                loop_ending,
             };
             sink.end_episode(&end)?;
             return Ok(EpisodeSummary { end, last_info: info });

@@ -25,6 +25,7 @@
 
 pub mod agent;
 pub mod arbiter;
+pub mod battery;
 pub mod behavior;
 pub mod body;
 pub mod cue;
@@ -53,10 +54,10 @@ pub use agent::{Agent, AssemblyError, BoxedBehavior};
 pub use arbiter::{Arbiter, ArbiterInput, Choice, Decision, GroundTruth, Layered, Reasons, ScoreKind};
 pub use behavior::{Behavior, BehaviorContext};
 pub use body::{Body, BodyModel, BodySpec, DifferentialDrive, Unicycle};
-pub use cue::{Cue, CueExtractor, CueFrame};
+pub use cue::{Cue, CueContext, CueExtractor, CueFrame, CueKind};
 pub use env::{EnvError, EnvInfo, Environment, Event, Transition};
-pub use episode::{run_episode, EpisodeError, EpisodeSummary};
-pub use lifecycle::{LifecycleEvent, LifecycleKind, LoopStatus};
+pub use episode::{run_episode, EndOnLoop, EpisodeError, EpisodeRules, EpisodeSummary};
+pub use lifecycle::{LifecycleEvent, LifecycleKind, LoopEnding, LoopStatus};
 pub use motor::{CommandBounds, MotorCommand};
 pub use percept::{BinauralEnvelope, Features};
 pub use pose::Pose;

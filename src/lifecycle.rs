@@ -31,6 +31,41 @@ pub enum LifecycleKind {
     Cancelled,
     /// The episode ended while this loop drove. Obliges nothing more than cleanup.
     Finished,
+    /// The loop said, while it drove, that it reached its goal (a docking loop: docked). Its
+    /// work is done: it is inactive after this step, and starts fresh if chosen again. A task
+    /// may end the episode on it (`specs/semantics.md`, rule 5b).
+    Succeeded,
+    /// The loop said, while it drove, that it cannot reach its goal. As for `Succeeded`.
+    Failed,
+}
+
+/// How a loop ends its work ([`crate::BehaviorContext::succeed`], [`crate::BehaviorContext::fail`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoopEnding {
+    Succeeded,
+    Failed,
+}
+
+impl LoopEnding {
+    /// The lifecycle event that traces this ending.
+    pub fn kind(self) -> LifecycleKind {
+        match self {
+            Self::Succeeded => LifecycleKind::Succeeded,
+            Self::Failed => LifecycleKind::Failed,
+        }
+    }
+}
+
+impl LifecycleKind {
+    /// The loop's own ending, for `Succeeded` and `Failed`.
+    pub fn ending(self) -> Option<LoopEnding> {
+        match self {
+            Self::Succeeded => Some(LoopEnding::Succeeded),
+            Self::Failed => Some(LoopEnding::Failed),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -94,6 +129,18 @@ impl Lifecycle {
         &self.events
     }
 
+    /// A driving loop ended its work (after the step's transition, so that the trace reads
+    /// activated, then succeeded or failed). Ignored for a loop that does not drive.
+    pub fn end(&mut self, loop_index: usize, ending: LoopEnding) {
+        if let Some(s) = self.status.get_mut(loop_index).filter(|s| **s == LoopStatus::Active) {
+            *s = LoopStatus::Inactive;
+            self.events.push(LifecycleEvent {
+                loop_index,
+                kind: ending.kind(),
+            });
+        }
+    }
+
     /// End of episode: every driving loop finishes.
     pub fn finish(&mut self) -> &[LifecycleEvent] {
         self.events.clear();
@@ -146,5 +193,29 @@ mod tests {
             }]
         );
         assert!(lc.status().iter().all(|s| *s == LoopStatus::Inactive));
+    }
+
+    #[test]
+    fn a_driving_loop_ends_after_its_activation_and_a_resting_one_cannot() {
+        let mut lc = Lifecycle::new(2);
+        lc.transition(|i| i == 1);
+        lc.end(0, LoopEnding::Failed);
+        lc.end(1, LoopEnding::Succeeded);
+        assert_eq!(
+            lc.events(),
+            &[
+                LifecycleEvent {
+                    loop_index: 1,
+                    kind: LifecycleKind::Activated
+                },
+                LifecycleEvent {
+                    loop_index: 1,
+                    kind: LifecycleKind::Succeeded
+                }
+            ]
+        );
+        assert!(lc.status().iter().all(|s| *s == LoopStatus::Inactive));
+        // Chosen again, it starts fresh.
+        assert_eq!(lc.transition(|i| i == 1)[0].kind, LifecycleKind::Activated);
     }
 }

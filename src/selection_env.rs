@@ -8,6 +8,7 @@ use crate::agent::{Agent, AssemblyError, BoxedBehavior};
 use crate::arbiter::{Arbiter, ArbiterInput, Decision, Reasons};
 use crate::cue::CueExtractor;
 use crate::env::{EnvError, Environment, Transition};
+use crate::episode::{EndOnLoop, EpisodeError, EpisodeRules};
 use crate::motor::MotorCommand;
 use crate::seed::{Rng, SeedTree};
 use crate::sensor::Sensor;
@@ -31,7 +32,16 @@ impl<P, F> Arbiter<P, F> for ExternalChoice {
 pub struct SelectionEnv<E, S: Sensor, X: CueExtractor<S::Percept>> {
     world: E,
     agent: Agent<S, X, ExternalChoice>,
-    started: bool,
+    /// Loop endings that terminate an episode, as in [`crate::run_episode`] (rule 8b).
+    rules: EpisodeRules,
+    state: State,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum State {
+    Fresh,
+    Running,
+    Over,
 }
 
 impl<E, S, X> SelectionEnv<E, S, X>
@@ -50,8 +60,17 @@ where
         Ok(Self {
             world,
             agent: Agent::new(sensor, cues, loops, ExternalChoice, dt_s)?,
-            started: false,
+            rules: EpisodeRules::default(),
+            state: State::Fresh,
         })
+    }
+
+    /// End episodes on these loop endings too (names are checked against the loops).
+    pub fn with_end_on(mut self, end_on: Vec<EndOnLoop>) -> Result<Self, EpisodeError> {
+        let rules = EpisodeRules { max_steps: 0, end_on };
+        rules.check(&crate::trace::loop_names(self.agent.loop_names()))?;
+        self.rules = rules;
+        Ok(self)
     }
 
     pub fn loop_names(&self) -> &[Cow<'static, str>] {
@@ -83,13 +102,15 @@ where
         let (_, info) = self.world.reset(world_seed)?;
         self.agent.reset(agent_seed, self.world.reference_observation());
         self.agent.perceive(self.world.observation());
-        self.started = true;
+        self.state = State::Running;
         Ok((self.agent.percept(), info))
     }
 
     fn step(&mut self, action: &usize) -> Result<Transition<'_, S::Percept, E::Info>, EnvError> {
-        if !self.started {
-            return Err(EnvError::NotReset);
+        match self.state {
+            State::Fresh => return Err(EnvError::NotReset),
+            State::Over => return Err(EnvError::EpisodeOver),
+            State::Running => {}
         }
         let loops = self.agent.loop_names().len();
         if *action >= loops {
@@ -97,9 +118,16 @@ where
         }
         let command = self.agent.apply(Decision::select(*action, Reasons::rule("external")));
         let t = self.world.step(&command)?;
-        let (reward, terminated, truncated, info) = (t.reward, t.terminated, t.truncated, t.info);
+        let (reward, mut terminated, truncated, info) = (t.reward, t.terminated, t.truncated, t.info);
+        if !terminated && !truncated {
+            terminated = self
+                .rules
+                .loop_ending(self.agent.loop_names(), self.agent.lifecycle_events())
+                .is_some();
+        }
         if terminated || truncated {
             self.agent.finish();
+            self.state = State::Over;
         }
         self.agent.perceive(self.world.observation());
         Ok(Transition {

@@ -214,6 +214,34 @@ impl Validate for ActuationNoise {
     }
 }
 
+/// The agent of an experiment, by registered names (`[agent]`): its cue extractor, its loops
+/// in order (the order of a learned arbiter's actions), and the arbiter a run flies when the
+/// command line names none.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentSpec {
+    pub cues: String,
+    pub loops: Vec<String>,
+    #[serde(default)]
+    pub arbiter: Option<String>,
+}
+
+impl Validate for AgentSpec {
+    fn validate(&self, v: &mut Validator) {
+        v.require("cues", !self.cues.trim().is_empty(), || {
+            "must name a cue extractor".into()
+        });
+        v.require("loops", !self.loops.is_empty(), || {
+            "an agent needs at least one loop".into()
+        });
+        for (i, name) in self.loops.iter().enumerate() {
+            v.require(&format!("loops[{i}]"), !self.loops[..i].contains(name), || {
+                format!("`{name}` is listed twice; loop names are unique")
+            });
+        }
+    }
+}
+
 /// The parts of a run every embodied experiment shares: its body, start, clock and size.
 /// Worlds embed it in their own experiment specs (`[run]`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -228,6 +256,10 @@ pub struct RunSpec {
     pub max_steps: u64,
     /// Episodes in a battery.
     pub episodes: u64,
+    /// Loop endings that end an episode (`end_on = [{ loop = "dock", ending = "succeeded" }]`,
+    /// `specs/semantics.md` rule 8b).
+    #[serde(default)]
+    pub end_on: Vec<crate::episode::EndOnLoop>,
 }
 
 impl RunSpec {
@@ -235,6 +267,14 @@ impl RunSpec {
     /// the world and the agent alike.
     pub fn dt_s(&self) -> f64 {
         crate::units::step_seconds(self.call_rate_hz)
+    }
+
+    /// How the episode runner ends this experiment's episodes.
+    pub fn rules(&self) -> crate::episode::EpisodeRules {
+        crate::episode::EpisodeRules {
+            max_steps: self.max_steps,
+            end_on: self.end_on.clone(),
+        }
     }
 }
 

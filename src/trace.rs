@@ -62,6 +62,9 @@ pub struct EpisodeEnd {
     pub truncated: bool,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub lifecycle: Vec<LifecycleEvent>,
+    /// The loop ending that terminated the episode (rule 8b), if one did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loop_ending: Option<LifecycleEvent>,
 }
 
 /// Where records go. All methods but `record` default to doing nothing.

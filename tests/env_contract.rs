@@ -12,7 +12,15 @@ fn the_toy_world_keeps_the_environment_contract() {
     let mut spec = ToySpec::corridor();
     spec.max_steps = 30;
     let actions = prop::collection::vec(motor_command(2.5, 20.0), 0..40);
-    check_env(|| ToyWorld::new(spec.clone()), actions, ContractConfig { cases: 64 }).unwrap();
+    check_env(
+        || ToyWorld::new(spec.clone()),
+        actions,
+        ContractConfig {
+            cases: 64,
+            ..Default::default()
+        },
+    )
+    .unwrap();
 }
 
 #[test]
@@ -24,7 +32,15 @@ fn the_selection_environment_keeps_the_environment_contract() {
         SelectionEnv::new(ToyWorld::new(spec), IdealEar, EchoCueExtractor::default(), loops, 0.02).unwrap()
     };
     let actions = prop::collection::vec(0usize..2, 0..40);
-    check_env(make, actions, ContractConfig { cases: 64 }).unwrap();
+    check_env(
+        make,
+        actions,
+        ContractConfig {
+            cases: 64,
+            ..Default::default()
+        },
+    )
+    .unwrap();
 }
 
 #[test]

@@ -3,9 +3,9 @@
 use brooks::spec::StartSpec;
 use brooks::trace::{EpisodeEnd, EpisodeHeader, StepRecord, TraceError, TraceLine};
 use brooks::{
-    run_episode, Agent, Arbiter, ArbiterInput, Behavior, BehaviorContext, BoxedBehavior, Choice, CueExtractor,
-    CueFrame, Decision, EnvError, EnvInfo, Environment, Event, JsonlTrace, LifecycleKind, MotorCommand, NoTrace, Pose,
-    Reasons, Rng, SeedTree, Sensor, TraceSink, Transition,
+    run_episode, Agent, Arbiter, ArbiterInput, Behavior, BehaviorContext, BoxedBehavior, Choice, CueContext,
+    CueExtractor, CueFrame, Decision, EndOnLoop, EnvError, EnvInfo, Environment, EpisodeRules, Event, JsonlTrace,
+    LifecycleKind, LoopEnding, MotorCommand, NoTrace, Pose, Reasons, Rng, SeedTree, Sensor, TraceSink, Transition,
 };
 use brooks_arbiters::{Fixed, RandomChoice};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
@@ -175,9 +175,13 @@ impl CueFrame for ProbeCues {
     }
 }
 
+/// What each part saw of the previous step's executed command (its speed), in order.
+type Efference = Arc<Mutex<Vec<(&'static str, Option<f64>)>>>;
+
 struct ProbeCueExtractor {
     log: Log,
     background: Option<f64>,
+    efference: Efference,
 }
 
 impl CueExtractor<f64> for ProbeCueExtractor {
@@ -186,22 +190,28 @@ impl CueExtractor<f64> for ProbeCueExtractor {
         push(&self.log, format!("cues reset {reference:?}"));
         self.background = reference.copied();
     }
-    fn extract(&mut self, percept: &f64, rng: &mut Rng, frame: &mut ProbeCues) {
+    fn extract(&mut self, percept: &f64, ctx: &mut CueContext<'_>, frame: &mut ProbeCues) {
         push(&self.log, format!("cues {percept:.3}"));
+        if let Ok(mut e) = self.efference.lock() {
+            e.push(("cues", ctx.executed.map(|c| c.linear_m_s)));
+        }
         *frame = ProbeCues {
             x_m: *percept,
             background_m: self.background.unwrap_or(f64::NAN),
-            noise: rng.gen(),
+            noise: ctx.rng.gen(),
         };
     }
 }
 
-/// A loop that proposes a constant speed plus a draw from its stream, and logs its hooks.
+/// A loop that proposes a constant speed plus a draw from its stream, logs its hooks and
+/// what it saw executed, and says it succeeded at step `succeed_at`.
 struct ProbeLoop {
     name: &'static str,
     speed: f64,
     log: Log,
     draws: Arc<Mutex<Vec<f64>>>,
+    efference: Efference,
+    succeed_at: Option<u64>,
 }
 
 impl Behavior<ProbeCues> for ProbeLoop {
@@ -209,6 +219,12 @@ impl Behavior<ProbeCues> for ProbeLoop {
         let draw: f64 = ctx.rng.gen();
         if let Ok(mut d) = self.draws.lock() {
             d.push(draw);
+        }
+        if let Ok(mut e) = self.efference.lock() {
+            e.push((self.name, ctx.executed.map(|c| c.linear_m_s)));
+        }
+        if self.succeed_at == Some(ctx.step) {
+            ctx.succeed();
         }
         push(
             &self.log,
@@ -259,23 +275,37 @@ impl Arbiter<f64, ProbeCues> for Script {
 struct Probe {
     log: Log,
     draws: [Arc<Mutex<Vec<f64>>>; 2],
+    efference: Efference,
 }
 
 fn probe_agent(choices: Vec<Choice>) -> (Agent<ProbeSensor, ProbeCueExtractor, Script>, Probe) {
+    probe_agent_ending(choices, [None, None])
+}
+
+/// A probe agent whose loops (slow, fast) say they succeeded at the given steps.
+fn probe_agent_ending(
+    choices: Vec<Choice>,
+    succeed_at: [Option<u64>; 2],
+) -> (Agent<ProbeSensor, ProbeCueExtractor, Script>, Probe) {
     let log: Log = Arc::default();
     let draws = [Arc::<Mutex<Vec<f64>>>::default(), Arc::default()];
+    let efference: Efference = Arc::default();
     let loops: Vec<BoxedBehavior<ProbeCues>> = vec![
         Box::new(ProbeLoop {
             name: "slow",
             speed: 10.0,
             log: log.clone(),
             draws: draws[0].clone(),
+            efference: efference.clone(),
+            succeed_at: succeed_at[0],
         }),
         Box::new(ProbeLoop {
             name: "fast",
             speed: 40.0,
             log: log.clone(),
             draws: draws[1].clone(),
+            efference: efference.clone(),
+            succeed_at: succeed_at[1],
         }),
     ];
     let agent = Agent::new(
@@ -283,6 +313,7 @@ fn probe_agent(choices: Vec<Choice>) -> (Agent<ProbeSensor, ProbeCueExtractor, S
         ProbeCueExtractor {
             log: log.clone(),
             background: None,
+            efference: efference.clone(),
         },
         loops,
         Script {
@@ -293,7 +324,7 @@ fn probe_agent(choices: Vec<Choice>) -> (Agent<ProbeSensor, ProbeCueExtractor, S
         0.02,
     )
     .unwrap();
-    (agent, Probe { log, draws })
+    (agent, Probe { log, draws, efference })
 }
 
 /// A sink that keeps the records as JSON values.
@@ -325,7 +356,16 @@ fn run_probe(choices: Vec<Choice>, limit: u64, seed: u64) -> (Probe, Keep) {
     let (mut agent, probe) = probe_agent(choices);
     let mut world = ProbeWorld::new(&probe.log, limit);
     let mut keep = Keep::default();
-    run_episode(&mut agent, &mut world, 0, SeedTree::new(seed), 1000, "probe", &mut keep).unwrap();
+    run_episode(
+        &mut agent,
+        &mut world,
+        0,
+        SeedTree::new(seed),
+        &EpisodeRules::capped(1000),
+        "probe",
+        &mut keep,
+    )
+    .unwrap();
     (probe, keep)
 }
 
@@ -381,6 +421,30 @@ fn cues_are_extracted_before_loops_propose() {
             assert!(last_sense < last_cue && last_cue > last_decide, "{log:#?}");
         }
     }
+}
+
+// Rule 2b and 3b
+
+#[test]
+fn loops_and_cues_see_the_command_executed_at_the_previous_step() {
+    let fused = MotorCommand::new(25.0, 0.0);
+    let (probe, _) = run_probe(vec![Select(1), Select(0), Choice::Fuse(fused)], 4, 3);
+    let seen = probe.efference.lock().unwrap().clone();
+    // Per step: the cue extractor, then both loops, driving or not.
+    let step = |t: usize| seen[3 * t..3 * t + 3].to_vec();
+    assert_eq!(step(0), [("cues", None), ("slow", None), ("fast", None)]);
+    assert_eq!(
+        step(1),
+        [("cues", Some(40.0)), ("slow", Some(40.0)), ("fast", Some(40.0))]
+    );
+    assert_eq!(
+        step(2),
+        [("cues", Some(10.0)), ("slow", Some(10.0)), ("fast", Some(10.0))]
+    );
+    assert_eq!(
+        step(3),
+        [("cues", Some(25.0)), ("slow", Some(25.0)), ("fast", Some(25.0))]
+    );
 }
 
 // Rule 3
@@ -445,6 +509,73 @@ fn cancellation_precedes_activation_after_arbitration() {
     assert_eq!(events[1]["kind"], "activated");
 }
 
+// Rule 5b
+
+#[test]
+fn a_driving_loop_ends_its_work_and_a_resting_one_cannot() {
+    // Both loops say they succeeded at step 1; only the fast one drives then.
+    let (mut agent, probe) = probe_agent_ending(vec![Select(1)], [Some(1), Some(1)]);
+    let mut world = ProbeWorld::new(&probe.log, 3);
+    let mut keep = Keep::default();
+    run_episode(
+        &mut agent,
+        &mut world,
+        0,
+        SeedTree::new(2),
+        &EpisodeRules::capped(10),
+        "ending",
+        &mut keep,
+    )
+    .unwrap();
+    let events = |t: usize| keep.steps[t]["lifecycle"].as_array().cloned().unwrap_or_default();
+    assert_eq!(events(1).len(), 1);
+    assert_eq!(
+        (events(1)[0]["loop"].as_u64(), events(1)[0]["kind"].as_str()),
+        (Some(1), Some("succeeded"))
+    );
+    // Its work done, it rests: chosen again, it is activated afresh.
+    assert_eq!(
+        (events(2)[0]["loop"].as_u64(), events(2)[0]["kind"].as_str()),
+        (Some(1), Some("activated"))
+    );
+    assert!(keep.ends[0].loop_ending.is_none(), "no rule ends the episode on it");
+}
+
+// Rule 8b
+
+#[test]
+fn a_task_ends_the_episode_on_a_loop_ending_it_names() {
+    let rules = EpisodeRules {
+        max_steps: 10,
+        end_on: vec![EndOnLoop {
+            loop_name: "fast".into(),
+            ending: Some(LoopEnding::Succeeded),
+        }],
+    };
+    let (mut agent, probe) = probe_agent_ending(vec![Select(1)], [None, Some(1)]);
+    let mut world = ProbeWorld::new(&probe.log, 100);
+    let mut keep = Keep::default();
+    let s = run_episode(&mut agent, &mut world, 0, SeedTree::new(2), &rules, "ending", &mut keep).unwrap();
+    assert_eq!((s.end.steps, s.end.terminated, s.end.truncated), (2, true, false));
+    let ending = s.end.loop_ending.unwrap();
+    assert_eq!((ending.loop_index, ending.kind), (1, LifecycleKind::Succeeded));
+    assert_eq!(keep.steps[1]["terminated"], true);
+    // A failure does not match a rule that asks for success; a rule for a missing loop is refused.
+    let (mut agent, probe) = probe_agent_ending(vec![Select(1)], [None, None]);
+    let mut world = ProbeWorld::new(&probe.log, 3);
+    let s = run_episode(&mut agent, &mut world, 0, SeedTree::new(2), &rules, "x", &mut NoTrace).unwrap();
+    assert!(s.end.loop_ending.is_none() && s.end.truncated);
+    let bad = EpisodeRules {
+        max_steps: 10,
+        end_on: vec![EndOnLoop {
+            loop_name: "dock".into(),
+            ending: None,
+        }],
+    };
+    let err = run_episode(&mut agent, &mut world, 0, SeedTree::new(2), &bad, "x", &mut NoTrace).unwrap_err();
+    assert!(err.to_string().contains("loop `dock`"), "{err}");
+}
+
 // Rule 6
 
 #[test]
@@ -494,7 +625,16 @@ fn termination_and_truncation_are_exclusive_and_final() {
     // The runner's cap truncates too.
     let (mut agent, probe) = probe_agent(vec![Select(0)]);
     let mut world = ProbeWorld::new(&probe.log, 100);
-    let s = run_episode(&mut agent, &mut world, 0, SeedTree::new(1), 5, "cap", &mut NoTrace).unwrap();
+    let s = run_episode(
+        &mut agent,
+        &mut world,
+        0,
+        SeedTree::new(1),
+        &EpisodeRules::capped(5),
+        "cap",
+        &mut NoTrace,
+    )
+    .unwrap();
     assert_eq!((s.end.steps, s.end.truncated, s.end.terminated), (5, true, false));
     // After the end, the world refuses to step until reset.
     let mut world = ProbeWorld::new(&probe.log, 1);
@@ -532,7 +672,7 @@ fn bat_on_toy(
         &mut world,
         0,
         SeedTree::new(seed),
-        400,
+        &EpisodeRules::capped(400),
         "toy-corridor",
         &mut trace,
     )

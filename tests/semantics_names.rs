@@ -27,6 +27,6 @@ fn every_test_named_in_the_semantics_exists() {
         );
         named += 1;
     }
-    // Rules 0–11, two of them with two tests.
-    assert!(named >= 14, "only {named} tests named");
+    // Rules 0–11 and 2b, 5b, 8b, two of them with two tests.
+    assert!(named >= 17, "only {named} tests named");
 }

@@ -28,19 +28,36 @@ impl Default for EchoRuleConfig {
     }
 }
 
-/// The echo-only rule arbiter over loops named `avoid` and `approach`, for any cue frame with
-/// an `onset_bin` cue (checked when the agent is assembled).
+/// The echo-only rule arbiter over two loops named at construction (the bat's `avoid` and
+/// `approach`), for any cue frame with an `onset_bin` cue (checked when the agent is
+/// assembled).
 #[derive(Clone, Debug)]
 pub struct EchoRule {
     config: EchoRuleConfig,
+    /// The loop that drives away from obstacles, and the one that drives toward the target.
+    away: Cow<'static, str>,
+    toward: Cow<'static, str>,
+    /// Their indices among the agent's loops (names are fixed per agent, so this resolves
+    /// once).
+    resolved: Option<(usize, usize)>,
 }
 
 /// The cue the rule reads.
 const ONSET_CUE: &str = "onset_bin";
 
 impl EchoRule {
-    pub fn new(config: EchoRuleConfig) -> Self {
-        Self { config }
+    /// The rule with `away` driving unless the echo looks like the target's, then `toward`.
+    pub fn new(
+        config: EchoRuleConfig,
+        away: impl Into<Cow<'static, str>>,
+        toward: impl Into<Cow<'static, str>>,
+    ) -> Self {
+        Self {
+            config,
+            away: away.into(),
+            toward: toward.into(),
+            resolved: None,
+        }
     }
 
     /// Bins loud in either ear from `onset`, until the first quiet bin.
@@ -53,8 +70,9 @@ impl EchoRule {
 
 impl<F: CueFrame> Arbiter<BinauralEnvelope, F> for EchoRule {
     fn decide(&mut self, input: &ArbiterInput<'_, BinauralEnvelope, F>, _rng: &mut Rng) -> Decision {
-        let avoid = crate::loop_index(input.loop_names, "avoid").unwrap_or(0);
-        let approach = crate::loop_index(input.loop_names, "approach").unwrap_or(avoid);
+        let (avoid, approach) = *self
+            .resolved
+            .get_or_insert_with(|| crate::loop_pair(input.loop_names, &self.away, &self.toward));
         let onset = F::index_of(ONSET_CUE).map_or(f64::NAN, |i| input.cues.value(i));
         if !(onset.is_finite() && onset >= 0.0) || onset as usize >= self.config.max_onset_bin {
             return Decision::select(avoid, Reasons::rule("nothing-near"));
@@ -73,9 +91,10 @@ impl<F: CueFrame> Arbiter<BinauralEnvelope, F> for EchoRule {
 
     fn accepts(&self, loop_names: &[Cow<'static, str>]) -> Result<(), String> {
         F::index_of(ONSET_CUE).ok_or_else(|| format!("needs a cue called `{ONSET_CUE}`"))?;
-        for needed in ["avoid", "approach"] {
-            crate::loop_index(loop_names, needed).ok_or_else(|| format!("needs a loop called `{needed}`"))?;
-        }
-        Ok(())
+        crate::require_loops(loop_names, [&self.away, &self.toward])
+    }
+
+    fn reset(&mut self) {
+        self.resolved = None;
     }
 }

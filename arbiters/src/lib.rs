@@ -38,3 +38,21 @@ use std::borrow::Cow;
 pub fn loop_index(loop_names: &[Cow<'static, str>], name: &str) -> Option<usize> {
     loop_names.iter().position(|n| n == name)
 }
+
+/// The indices of two named loops (the first loop for a missing first, the first of the pair
+/// for a missing second: an assembled agent has both, `accepts` saw to it).
+fn loop_pair(loop_names: &[Cow<'static, str>], first: &str, second: &str) -> (usize, usize) {
+    let a = loop_index(loop_names, first).unwrap_or(0);
+    (a, loop_index(loop_names, second).unwrap_or(a))
+}
+
+/// `Ok` when every loop in `needed` is among `loop_names`.
+fn require_loops<'a>(
+    loop_names: &[Cow<'static, str>],
+    needed: impl IntoIterator<Item = &'a Cow<'static, str>>,
+) -> Result<(), String> {
+    for n in needed {
+        loop_index(loop_names, n).ok_or_else(|| format!("needs a loop called `{n}`"))?;
+    }
+    Ok(())
+}

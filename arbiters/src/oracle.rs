@@ -24,15 +24,32 @@ impl Default for OracleConfig {
     }
 }
 
-#[derive(Clone, Debug, Default)]
+/// The oracle over two loops named at construction (the bat's `avoid` and `approach`).
+#[derive(Clone, Debug)]
 pub struct Oracle {
     pub config: OracleConfig,
+    away: Cow<'static, str>,
+    toward: Cow<'static, str>,
+    resolved: Option<(usize, usize)>,
+}
+
+impl Oracle {
+    /// `toward` drives while the target is in view, `away` otherwise.
+    pub fn new(config: OracleConfig, away: impl Into<Cow<'static, str>>, toward: impl Into<Cow<'static, str>>) -> Self {
+        Self {
+            config,
+            away: away.into(),
+            toward: toward.into(),
+            resolved: None,
+        }
+    }
 }
 
 impl<P, F> Arbiter<P, F> for Oracle {
     fn decide(&mut self, input: &ArbiterInput<'_, P, F>, _rng: &mut Rng) -> Decision {
-        let avoid = crate::loop_index(input.loop_names, "avoid").unwrap_or(0);
-        let approach = crate::loop_index(input.loop_names, "approach").unwrap_or(avoid);
+        let (avoid, approach) = *self
+            .resolved
+            .get_or_insert_with(|| crate::loop_pair(input.loop_names, &self.away, &self.toward));
         let truth = |key| input.truth.and_then(|t| t.truth(key));
         match (truth("target_distance_m"), truth("target_azimuth_deg")) {
             (Some(d), Some(az)) if d < self.config.range_m && az.abs() < self.config.half_angle_deg => {
@@ -48,9 +65,10 @@ impl<P, F> Arbiter<P, F> for Oracle {
     }
 
     fn accepts(&self, loop_names: &[Cow<'static, str>]) -> Result<(), String> {
-        for needed in ["avoid", "approach"] {
-            crate::loop_index(loop_names, needed).ok_or_else(|| format!("needs a loop called `{needed}`"))?;
-        }
-        Ok(())
+        crate::require_loops(loop_names, [&self.away, &self.toward])
+    }
+
+    fn reset(&mut self) {
+        self.resolved = None;
     }
 }

@@ -1,8 +1,13 @@
 //! Every non-learned arbiter through the test kit's contracts.
 
-use brooks::testkit::{arbiter_cases, binaural_envelope, check_arbiter, check_subsumption, cue_frame, ContractConfig};
+use brooks::testkit::{
+    arbiter_sequences, binaural_envelope, check_arbiter, check_subsumption, cue_frame, ArbiterSequence, ContractConfig,
+};
 use brooks::{Arbiter, ArbiterInput, BinauralEnvelope, Choice, MotorCommand, SeedTree};
-use brooks_arbiters::{Comparison, Fixed, Fusion, Layer, Priority, RandomChoice, Rule, Threshold, ThresholdSpec};
+use brooks_arbiters::{
+    Comparison, EchoRule, EchoRuleConfig, Fixed, Fusion, Layer, Oracle, OracleConfig, Priority, RandomChoice, Rule,
+    Threshold, ThresholdSpec,
+};
 use brooks_behaviors::EchoCues;
 use proptest::strategy::Strategy;
 use std::borrow::Cow;
@@ -10,8 +15,10 @@ use std::borrow::Cow;
 type P = BinauralEnvelope;
 type F = EchoCues;
 
-fn cases(loops: usize) -> impl Strategy<Value = brooks::testkit::ArbiterCase<P, F>> {
-    arbiter_cases(
+/// Sequences of inputs for loops with these names (the checks feed decisions back as the
+/// previous driver, so routing by name and any hysteresis are exercised).
+fn cases(loops: &[&str]) -> impl Strategy<Value = ArbiterSequence<P, F>> {
+    arbiter_sequences(
         binaural_envelope(50, 0.13, 1.5),
         cue_frame::<F>(vec![
             (0.0, 49.0),
@@ -25,28 +32,49 @@ fn cases(loops: usize) -> impl Strategy<Value = brooks::testkit::ArbiterCase<P, 
     )
 }
 
+/// The bat's loops, in their order and reversed: an arbiter that routes by name must not care.
+const BAT: &[&str] = &["avoid", "approach"];
+const REVERSED: &[&str] = &["approach", "avoid"];
+const THREE: &[&str] = &["avoid", "approach", "dock"];
+
 fn bat_priority() -> Priority<P, F> {
     Priority::new(
         vec![
-            Layer::new("obstacle-near", "loop0", |i: &ArbiterInput<'_, P, F>| {
+            Layer::new("obstacle-near", "avoid", |i: &ArbiterInput<'_, P, F>| {
                 i.cues.onset_distance_m <= 0.5
             }),
-            Layer::new("target-ahead", "loop1", |i: &ArbiterInput<'_, P, F>| {
+            Layer::new("target-ahead", "dock", |i: &ArbiterInput<'_, P, F>| {
                 i.cues.iid_db.abs() < 1.0
             }),
-            Layer::new("anything-heard", "loop2", |i: &ArbiterInput<'_, P, F>| {
+            Layer::new("anything-heard", "approach", |i: &ArbiterInput<'_, P, F>| {
                 i.cues.silent == 0.0
             }),
         ],
-        "loop0",
+        "avoid",
     )
 }
 
 #[test]
 fn baselines_satisfy_the_arbiter_contract() {
     let config = ContractConfig::default();
-    check_arbiter(|| Fixed::new("loop1"), cases(2), config).unwrap();
-    check_arbiter(|| RandomChoice, cases(3), config).unwrap();
+    check_arbiter(|| Fixed::new("approach"), cases(BAT), config).unwrap();
+    check_arbiter(|| Fixed::new("approach"), cases(REVERSED), config).unwrap();
+    check_arbiter(|| RandomChoice, cases(THREE), config).unwrap();
+    // The bat's echo-only rule and oracle route by name, in any order of the loops.
+    for loops in [BAT, REVERSED, THREE] {
+        check_arbiter(
+            || EchoRule::new(EchoRuleConfig::default(), "avoid", "approach"),
+            cases(loops),
+            config,
+        )
+        .unwrap();
+        check_arbiter(
+            || Oracle::new(OracleConfig::default(), "avoid", "approach"),
+            cases(loops),
+            config,
+        )
+        .unwrap();
+    }
 }
 
 #[test]
@@ -63,7 +91,7 @@ fn rules_satisfy_the_arbiter_contract() {
     };
     check_arbiter(
         || Rule::<P, F>::thresholds(spec.clone()).unwrap(),
-        cases(2),
+        cases(BAT),
         ContractConfig::default(),
     )
     .unwrap();
@@ -73,7 +101,7 @@ fn rules_satisfy_the_arbiter_contract() {
                 ((i.cues.iid_db > 0.0) as usize, Cow::Borrowed("iid"))
             })
         },
-        cases(2),
+        cases(BAT),
         ContractConfig::default(),
     )
     .unwrap();
@@ -81,8 +109,8 @@ fn rules_satisfy_the_arbiter_contract() {
 
 #[test]
 fn priority_satisfies_the_arbiter_and_subsumption_contracts() {
-    check_arbiter(bat_priority, cases(3), ContractConfig::default()).unwrap();
-    check_subsumption(bat_priority, cases(3), ContractConfig::default()).unwrap();
+    check_arbiter(bat_priority, cases(THREE), ContractConfig::default()).unwrap();
+    check_subsumption(bat_priority, cases(THREE), ContractConfig::default()).unwrap();
 }
 
 #[test]
@@ -93,7 +121,7 @@ fn fusion_satisfies_the_arbiter_contract() {
             Box::new(|i: &ArbiterInput<'_, P, F>| i.cues.window_left + i.cues.window_right),
         ])
     };
-    check_arbiter(make, cases(2), ContractConfig::default()).unwrap();
+    check_arbiter(make, cases(BAT), ContractConfig::default()).unwrap();
 }
 
 #[test]
@@ -118,7 +146,7 @@ fn a_threshold_on_an_unknown_cue_is_refused() {
 #[test]
 fn priority_falls_back_to_the_default_and_reports_layer_activity() {
     let mut p = bat_priority();
-    let names: Vec<Cow<'static, str>> = (0..3).map(|i| Cow::Owned(format!("loop{i}"))).collect();
+    let names: Vec<Cow<'static, str>> = THREE.iter().map(|n| Cow::Borrowed(*n)).collect();
     let percept = BinauralEnvelope::zeros(50);
     let cues = EchoCues {
         onset_distance_m: 3.51,

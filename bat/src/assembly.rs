@@ -1,26 +1,38 @@
-//! The reference bat, assembled from the library crates: the cochlea as its sensor, the echo
-//! cues, the avoid and approach loops (docs/reference-model.md §3–§4), an arbiter chosen by
-//! name, and EchoVR as its world. What a researcher imports to fly the paper's bat from code.
+//! The reference bat, assembled from the library crates by name: the cochlea as its sensor,
+//! a cue extractor, loops and an arbiter from [`Bat`]'s registries (the paper's `echo` cues,
+//! `avoid` and `approach` loops, and its arbiters, docs/reference-model.md §3–§4, §6), and
+//! EchoVR as its world, with the reference model's classes and arenas. A user's crate
+//! registers its own parts in the same registries and flies them with the same battery
+//! runner.
 
 use crate::policy::{Policy, PolicySource};
 use crate::BatError;
 use brooks::registry::Registry;
-use brooks::{Agent, Arbiter, ArbiterInput, AssemblyError, BinauralEnvelope, BoxedBehavior, SelectionEnv};
-use brooks_arbiters::{EchoRule, EchoRuleConfig, Fixed, Layer, Oracle, Priority, RandomChoice};
+use brooks::spec::AgentSpec;
+use brooks::{
+    Agent, Arbiter, ArbiterInput, AssemblyError, Behavior, BinauralEnvelope, BoxedBehavior, CueExtractor, SelectionEnv,
+};
+use brooks_arbiters::{EchoRule, EchoRuleConfig, Fixed, Layer, Oracle, OracleConfig, Priority, RandomChoice};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
+use brooks_worlds::arena::{ArenaRegistry, ArenaSpec};
+use brooks_worlds::classes::{reference, ClassRegistry};
 use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoVr;
-use brooks_worlds::experiment::ExperimentSpec;
-use std::borrow::Cow;
+use brooks_worlds::experiment::{Catalog, ExperimentSpec, World};
+use brooks_worlds::outcome::ForagingLabeller;
 use std::sync::Arc;
 
+/// A loop of the bat.
+pub type BatLoop = dyn Behavior<EchoCues> + Send;
+/// The bat's cue extractor, boxed so that it can be chosen by name.
+pub type BatCues = Box<dyn CueExtractor<BinauralEnvelope, Frame = EchoCues> + Send>;
 /// An arbiter of the bat, boxed so that it can be chosen at run time.
 pub type BatArbiter = Box<dyn Arbiter<BinauralEnvelope, EchoCues> + Send>;
 /// The bat.
-pub type BatAgent = Agent<Cochlea, EchoCueExtractor, BatArbiter>;
+pub type BatAgent = Agent<Cochlea, BatCues, BatArbiter>;
 /// The SEN's training environment: EchoVR stepped by loop choice.
-pub type TrainingEnv = SelectionEnv<EchoVr, Cochlea, EchoCueExtractor>;
+pub type TrainingEnv = SelectionEnv<EchoVr, Cochlea, BatCues>;
 
 /// What an arbiter's constructor may use besides its name's parameter.
 #[derive(Clone, Debug, Default)]
@@ -29,56 +41,166 @@ pub struct ArbiterArgs {
     pub policy: Option<Arc<Policy>>,
 }
 
-/// A constructor of a built-in arbiter: the parameter after the name's colon, the arguments.
-type MakeArbiter = fn(Option<&str>, &ArbiterArgs) -> Result<BatArbiter, String>;
-
+/// The bat's loops by name.
+pub type LoopRegistry = Registry<BatLoop, ()>;
+/// The bat's cue extractors by name.
+pub type CueRegistry = Registry<dyn CueExtractor<BinauralEnvelope, Frame = EchoCues> + Send, ()>;
 /// The bat's arbiters by name (`brooks run --arbiter NAME`).
 pub type ArbiterRegistry = Registry<dyn Arbiter<BinauralEnvelope, EchoCues> + Send, ArbiterArgs>;
 
-/// The bat's loops, in the order of the SEN's actions: 0 = avoid, 1 = approach (§6).
-pub fn loops() -> Vec<BoxedBehavior<EchoCues>> {
-    vec![Box::new(Avoid), Box::new(Approach)]
+/// A constructor of a built-in arbiter: the parameter after the name's colon, the arguments.
+type MakeArbiter = fn(Option<&str>, &ArbiterArgs) -> Result<BatArbiter, String>;
+
+/// The bat's loop that steers away from obstacles and the one that steers toward food: the
+/// names the classic arbiters route by.
+const AWAY: &str = "avoid";
+const TOWARD: &str = "approach";
+
+/// `specs/arenas/box.toml` and `donut.toml`, embedded so that the paper's experiments run
+/// from anywhere.
+pub const REFERENCE_ARENAS: [(&str, &str); 2] = [
+    ("box", include_str!("../../specs/arenas/box.toml")),
+    ("donut", include_str!("../../specs/arenas/donut.toml")),
+];
+
+/// The reference model's world parts: the pole and the plant, the box and the donut.
+pub fn reference_catalog() -> Result<Catalog, BatError> {
+    let mut classes = ClassRegistry::new();
+    classes.register(reference::pole()).map_err(invalid)?;
+    classes.register(reference::plant()).map_err(invalid)?;
+    let mut arenas = ArenaRegistry::default();
+    for (name, text) in REFERENCE_ARENAS {
+        let spec = ArenaSpec::parse(text, &format!("specs/arenas/{name}.toml"))?;
+        arenas.register(name, spec).map_err(invalid)?;
+    }
+    Ok(Catalog {
+        classes: Arc::new(classes),
+        arenas,
+    })
 }
 
-/// The names of [`loops`], in order.
-pub fn loop_names() -> Vec<Cow<'static, str>> {
-    loops().iter().map(|l| l.name()).collect()
+fn invalid(e: impl std::fmt::Display) -> BatError {
+    BatError::Invalid(e.to_string())
 }
 
-/// The bat flying `spec` with `arbiter`. Its step length is the experiment's
-/// ([`brooks::spec::RunSpec::dt_s`]), the same the world moves the body by.
-pub fn agent(spec: &ExperimentSpec, arbiter: BatArbiter) -> Result<BatAgent, AssemblyError> {
-    Agent::new(
-        Cochlea::default(),
-        EchoCueExtractor::default(),
-        loops(),
-        arbiter,
-        spec.run.dt_s(),
-    )
+/// The bat's parts by name, and the world parts they fly in.
+pub struct Bat {
+    pub catalog: Catalog,
+    pub loops: LoopRegistry,
+    pub cues: CueRegistry,
+    pub arbiters: ArbiterRegistry,
 }
 
-/// EchoVR for `spec`, synthesising only the samples the bat's cochlea reads (its 50 bins
-/// cover 6250 of the 7000; every stage is causal, so the percept is the same).
-pub fn world(spec: &ExperimentSpec, bank: Arc<EchoBank>) -> EchoVr {
-    let mut spec = spec.clone();
-    spec.synthesis.samples = spec.synthesis.samples.min(Cochlea::default().samples_read());
-    EchoVr::new(&spec, bank)
+impl Bat {
+    /// The reference bat: its classes and arenas, the `echo` cues, the `avoid` and `approach`
+    /// loops, and the arbiters of [`arbiters`].
+    pub fn reference() -> Result<Self, BatError> {
+        let mut loops = LoopRegistry::new("loop");
+        loops
+            .register(
+                "avoid",
+                "slow down and turn away from the louder ear (§4.1)",
+                |_, _| Ok(Box::new(Avoid)),
+            )
+            .map_err(invalid)?;
+        loops
+            .register(
+                "approach",
+                "turn toward the louder ear, slow below 1 m (§4.2)",
+                |_, _| Ok(Box::new(Approach)),
+            )
+            .map_err(invalid)?;
+        let mut cues = CueRegistry::new("cue extractor");
+        cues.register("echo", "echo-onset distance and IID from the envelope (§3)", |_, _| {
+            Ok(Box::new(EchoCueExtractor::default()))
+        })
+        .map_err(invalid)?;
+        Ok(Self {
+            catalog: reference_catalog()?,
+            loops,
+            cues,
+            arbiters: arbiters(),
+        })
+    }
+
+    /// The loops of `agent`, in order.
+    pub fn loops_of(&self, agent: &AgentSpec) -> Result<Vec<BoxedBehavior<EchoCues>>, AssemblyError> {
+        agent
+            .loops
+            .iter()
+            .map(|name| self.loops.make(name, &()).map_err(AssemblyError::from))
+            .collect()
+    }
+
+    /// The bat flying `spec` with `arbiter`: the cue extractor and loops its `[agent]`
+    /// names, at the experiment's step length ([`brooks::spec::RunSpec::dt_s`], the one the
+    /// world moves the body by).
+    pub fn agent(&self, spec: &ExperimentSpec, arbiter: BatArbiter) -> Result<BatAgent, AssemblyError> {
+        let cues = self.cues.make(&spec.agent.cues, &())?;
+        Agent::new(
+            Cochlea::default(),
+            cues,
+            self.loops_of(&spec.agent)?,
+            arbiter,
+            spec.run.dt_s(),
+        )
+    }
+
+    /// The world of `spec`, its names resolved against the catalog.
+    pub fn world_of(&self, spec: &ExperimentSpec) -> Result<World, BatError> {
+        Ok(spec.world(&self.catalog)?)
+    }
+
+    /// EchoVR for `spec`, synthesising only the samples the bat's cochlea reads (its 50 bins
+    /// cover 6250 of the 7000; every stage is causal, so the percept is the same).
+    pub fn echo_vr(&self, spec: &ExperimentSpec, world: &World, bank: Arc<EchoBank>) -> EchoVr {
+        let mut spec = spec.clone();
+        spec.synthesis.samples = spec.synthesis.samples.min(Cochlea::default().samples_read());
+        EchoVr::new(&spec, world, bank)
+    }
+
+    /// The SEN's training environment for an experiment.
+    pub fn training_env(&self, spec: &ExperimentSpec, bank: Arc<EchoBank>) -> Result<TrainingEnv, BatError> {
+        let world = self.world_of(spec)?;
+        let env = SelectionEnv::new(
+            self.echo_vr(spec, &world, bank),
+            Cochlea::default(),
+            self.cues.make(&spec.agent.cues, &()).map_err(AssemblyError::from)?,
+            self.loops_of(&spec.agent)?,
+            spec.run.dt_s(),
+        )?;
+        env.with_end_on(spec.run.end_on.clone()).map_err(invalid)
+    }
+
+    /// The labeller of `spec`'s protocol (the reference protocols' `foraging`).
+    pub fn labeller(&self, spec: &ExperimentSpec) -> Result<ForagingLabeller, BatError> {
+        let protocol = &spec.protocol;
+        match (protocol.labeller.as_str(), &protocol.labels) {
+            ("foraging", Some(labels)) => Ok(ForagingLabeller::new(
+                *labels,
+                protocol.redraw_timeouts,
+                protocol.successes_only,
+            )),
+            (other, _) => Err(BatError::Invalid(format!(
+                "{}: the bat labels episodes with the `foraging` labeller; `{other}` is not one of its labellers",
+                spec.origin
+            ))),
+        }
+    }
+
+    /// The loop names of `spec`'s agent, checked against the registry.
+    pub fn loop_names(&self, spec: &ExperimentSpec) -> Result<Vec<String>, AssemblyError> {
+        Ok(self
+            .loops_of(&spec.agent)?
+            .iter()
+            .map(|l| l.name().into_owned())
+            .collect())
+    }
 }
 
-/// The SEN's training environment for an experiment.
-pub fn training_env(spec: &ExperimentSpec, bank: Arc<EchoBank>) -> Result<TrainingEnv, AssemblyError> {
-    SelectionEnv::new(
-        world(spec, bank),
-        Cochlea::default(),
-        EchoCueExtractor::default(),
-        loops(),
-        spec.run.dt_s(),
-    )
-}
-
-/// The echo-only rule arbiter with its default thresholds.
+/// The echo-only rule arbiter with its default thresholds, between the bat's loops.
 pub fn echo_rule() -> EchoRule {
-    EchoRule::new(EchoRuleConfig::default())
+    EchoRule::new(EchoRuleConfig::default(), AWAY, TOWARD)
 }
 
 /// Brooks' subsumption for the bat: the top layer avoids an obstacle closer than 0.5 m whose
@@ -94,12 +216,12 @@ pub fn subsumption() -> Priority<BinauralEnvelope, EchoCues> {
         vec![
             Layer::new(
                 "obstacle-near",
-                "avoid",
+                AWAY,
                 move |i: &ArbiterInput<'_, BinauralEnvelope, EchoCues>| i.cues.onset_distance_m <= 0.5 && !food_like(i),
             ),
-            Layer::new("food-like-echo", "approach", food_like),
+            Layer::new("food-like-echo", TOWARD, food_like),
         ],
-        "avoid",
+        AWAY,
     )
 }
 
@@ -124,7 +246,7 @@ pub fn arbiters() -> ArbiterRegistry {
         (
             "oracle",
             "approach when the ground truth puts the food within hearing (privileged)",
-            |_, _| Ok(Box::new(Oracle::default())),
+            |_, _| Ok(Box::new(Oracle::new(OracleConfig::default(), AWAY, TOWARD))),
         ),
         (
             "priority",
@@ -161,7 +283,7 @@ pub struct ArbiterChoice {
 
 impl ArbiterChoice {
     /// `name` from `registry`. A policy selects the SEN (`name` must then be `sen` or absent);
-    /// `sen` without a policy flies the committed default.
+    /// `sen` without a policy flies the committed default; no name and no policy is `rule`.
     pub fn new(
         registry: &ArbiterRegistry,
         name: Option<&str>,
@@ -217,7 +339,7 @@ mod tests {
 
     #[test]
     fn every_builtin_arbiter_drives_the_bat() {
-        let registry = arbiters();
+        let bat = Bat::reference().unwrap();
         for name in [
             "sen",
             "rule",
@@ -227,32 +349,71 @@ mod tests {
             "fixed:approach",
             "random",
         ] {
-            let choice = ArbiterChoice::new(&registry, Some(name), None).unwrap();
+            let choice = ArbiterChoice::new(&bat.arbiters, Some(name), None).unwrap();
             assert_eq!(choice.name(), name);
-            assert!(agent(&spec(), choice.build(&registry).unwrap()).is_ok(), "{name}");
+            assert!(
+                bat.agent(&spec(), choice.build(&bat.arbiters).unwrap()).is_ok(),
+                "{name}"
+            );
         }
     }
 
     #[test]
-    fn unknown_arbiters_and_loops_are_refused_naming_what_exists() {
-        let registry = arbiters();
-        let err = ArbiterChoice::new(&registry, Some("sne"), None)
+    fn unknown_arbiters_loops_and_cues_are_refused_naming_what_exists() {
+        let bat = Bat::reference().unwrap();
+        let err = ArbiterChoice::new(&bat.arbiters, Some("sne"), None)
             .unwrap_err()
             .to_string();
         assert!(
             err.contains("unknown arbiter `sne`") && err.contains("fixed, oracle, priority, random, rule, sen"),
             "{err}"
         );
-        let err = ArbiterChoice::new(&registry, Some("fixed:dock"), None)
-            .map(|c| agent(&spec(), c.build(&registry).unwrap()))
-            .unwrap()
+        let fixed = ArbiterChoice::new(&bat.arbiters, Some("fixed:dock"), None).unwrap();
+        let err = bat
+            .agent(&spec(), fixed.build(&bat.arbiters).unwrap())
             .err()
             .unwrap()
             .to_string();
         assert!(err.contains("no loop called `dock`"), "{err}");
-        let err = ArbiterChoice::new(&registry, Some("rule"), Some(&PolicySource::Default))
+        let err = ArbiterChoice::new(&bat.arbiters, Some("rule"), Some(&PolicySource::Default))
             .unwrap_err()
             .to_string();
         assert!(err.contains("a policy flies the SEN"), "{err}");
+        let mut s = spec();
+        s.agent.loops.push("dock".into());
+        let err = bat.agent(&s, Box::new(RandomChoice)).err().unwrap().to_string();
+        assert_eq!(err, "unknown loop `dock`; registered: approach, avoid");
+        s.agent.cues = "spectral".into();
+        let err = bat.agent(&s, Box::new(RandomChoice)).err().unwrap().to_string();
+        assert_eq!(err, "unknown cue extractor `spectral`; registered: echo");
+    }
+
+    #[test]
+    fn a_policy_for_other_loops_is_refused_naming_the_policy() {
+        let bat = Bat::reference().unwrap();
+        let sen = ArbiterChoice::new(&bat.arbiters, Some("sen"), None).unwrap();
+        let mut s = spec();
+        s.agent.loops.reverse();
+        let err = bat
+            .agent(&s, sen.build(&bat.arbiters).unwrap())
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            err.contains("builtin:sen-default") && err.contains("[\"avoid\", \"approach\"]"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn the_reference_arenas_list_the_reference_code_objects() {
+        let catalog = reference_catalog().unwrap();
+        let world = spec().world(&catalog).unwrap();
+        assert_eq!(world.arena.objects.len(), 228);
+        let donut = crate::experiments::embedded("donut-maze")
+            .unwrap()
+            .world(&catalog)
+            .unwrap();
+        assert_eq!(donut.arena.objects.len(), 200);
     }
 }

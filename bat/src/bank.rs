@@ -2,6 +2,7 @@
 //! `measured:DIR` or `layout:DIR`, as commands and traces spell them.
 
 use crate::BatError;
+use brooks_worlds::classes::ClassRegistry;
 use brooks_worlds::echo_bank::layout::LayoutSource;
 use brooks_worlds::echo_bank::measured::MeasuredSource;
 use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
@@ -66,26 +67,31 @@ impl fmt::Display for BankSpec {
 }
 
 impl BankSpec {
-    /// The source; `procedural` is built from `config` (seed and repeats).
-    pub fn source(&self, config: ProceduralConfig) -> Result<Box<dyn EchoSource>, BatError> {
+    /// The source of recordings of `classes`; `procedural` is built from `config` (seed and
+    /// repeats).
+    pub fn source(&self, classes: &ClassRegistry, config: ProceduralConfig) -> Result<Box<dyn EchoSource>, BatError> {
         let failed = |source| BatError::Bank {
             bank: self.to_string(),
             source,
         };
         Ok(match self {
             BankSpec::Procedural => Box::new(ProceduralSource::new(config)),
-            BankSpec::Measured(dir) => Box::new(MeasuredSource::open(dir).map_err(failed)?),
-            BankSpec::Layout(dir) => Box::new(LayoutSource::open(dir, BankGrid::reference()).map_err(failed)?),
+            BankSpec::Measured(dir) => Box::new(MeasuredSource::open(dir, classes).map_err(failed)?),
+            BankSpec::Layout(dir) => Box::new(LayoutSource::open(dir, classes, BankGrid::reference()).map_err(failed)?),
         })
     }
 
-    /// The bank with its lazy cache, ready for synthesis; `seed` seeds the procedural source.
-    pub fn open(&self, seed: u64) -> Result<Arc<EchoBank>, BatError> {
-        let source = self.source(ProceduralConfig {
-            seed,
-            ..ProceduralConfig::default()
-        })?;
-        Ok(Arc::new(EchoBank::new(source)))
+    /// The bank of `classes` with its lazy cache, ready for synthesis; `seed` seeds the
+    /// procedural source.
+    pub fn open(&self, classes: &Arc<ClassRegistry>, seed: u64) -> Result<Arc<EchoBank>, BatError> {
+        let source = self.source(
+            classes,
+            ProceduralConfig {
+                seed,
+                ..ProceduralConfig::default()
+            },
+        )?;
+        Ok(Arc::new(EchoBank::new(classes.clone(), source)))
     }
 }
 

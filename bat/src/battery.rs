@@ -1,38 +1,57 @@
 //! A battery of the bat: many episodes of one experiment with one arbiter, on all cores,
-//! labelled by the experiment's protocol (docs/reference-model.md §5.8).
+//! labelled by the experiment's protocol (docs/reference-model.md §5.8), through the
+//! framework's battery runner ([`brooks::battery`]).
 
-use crate::assembly::{self, ArbiterChoice, ArbiterRegistry};
+use crate::assembly::{ArbiterChoice, Bat};
 use crate::BatError;
-use brooks_worlds::battery::{run_battery_with_progress, BatteryConfig, BatteryReport};
+use brooks::battery::{run_battery, BatteryConfig, BatteryReport};
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::experiment::ExperimentSpec;
+use brooks_worlds::outcome::ForagingEpisode;
 use std::sync::Arc;
 
-/// Fly `spec` with `choice` (from `registry`) for `config.episodes` episodes.
-pub fn run(
-    spec: &ExperimentSpec,
-    bank: Arc<EchoBank>,
-    registry: &ArbiterRegistry,
-    choice: &ArbiterChoice,
-    config: &BatteryConfig,
-) -> Result<BatteryReport, BatError> {
-    run_with_progress(spec, bank, registry, choice, config, &|_| {})
-}
+/// A battery's results under the foraging protocol.
+pub type ForagingReport = BatteryReport<ForagingEpisode>;
 
-/// [`run`], calling `progress` with the number of kept episodes as they accrue.
-pub fn run_with_progress(
-    spec: &ExperimentSpec,
-    bank: Arc<EchoBank>,
-    registry: &ArbiterRegistry,
-    choice: &ArbiterChoice,
-    config: &BatteryConfig,
-    progress: &(dyn Fn(u64) + Sync),
-) -> Result<BatteryReport, BatError> {
-    Ok(run_battery_with_progress(
-        spec,
-        || assembly::world(spec, bank.clone()),
-        || assembly::agent(spec, choice.build(registry)?),
-        config,
-        progress,
-    )?)
+impl Bat {
+    /// A battery config for `spec`: `episodes` episodes from `seed`, named after the
+    /// experiment, with its step cap, its loop endings, and whether its protocol discards.
+    pub fn battery_config(&self, spec: &ExperimentSpec, episodes: u64, seed: u64) -> BatteryConfig {
+        let mut config = BatteryConfig::new(episodes, seed);
+        config.name = spec.name.clone();
+        config.rules = spec.run.rules();
+        config.discards = spec.protocol.discards();
+        config
+    }
+
+    /// Fly `spec` with `choice` for `config.episodes` episodes.
+    pub fn battery(
+        &self,
+        spec: &ExperimentSpec,
+        bank: Arc<EchoBank>,
+        choice: &ArbiterChoice,
+        config: &BatteryConfig,
+    ) -> Result<ForagingReport, BatError> {
+        self.battery_with_progress(spec, bank, choice, config, &|_| {})
+    }
+
+    /// [`Bat::battery`], calling `progress` with the number of kept episodes as they accrue.
+    pub fn battery_with_progress(
+        &self,
+        spec: &ExperimentSpec,
+        bank: Arc<EchoBank>,
+        choice: &ArbiterChoice,
+        config: &BatteryConfig,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> Result<ForagingReport, BatError> {
+        let world = self.world_of(spec)?;
+        let labeller = self.labeller(spec)?;
+        Ok(run_battery(
+            || self.echo_vr(spec, &world, bank.clone()),
+            || self.agent(spec, choice.build(&self.arbiters)?),
+            || labeller.clone(),
+            config,
+            progress,
+        )?)
+    }
 }

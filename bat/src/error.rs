@@ -1,9 +1,9 @@
 //! What can go wrong when the bat is assembled, loaded or flown, as one typed error.
 
+use brooks::battery::BatteryError;
 use brooks::spec::SpecError;
 use brooks::AssemblyError;
 use brooks_sen::policy::PolicyError;
-use brooks_worlds::battery::BatteryError;
 use brooks_worlds::echo_bank::BankError;
 use std::path::PathBuf;
 use thiserror::Error;

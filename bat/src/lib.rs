@@ -9,7 +9,7 @@
 //!
 //! | module | holds |
 //! | --- | --- |
-//! | [`assembly`] | the agent, the world, the training environment, the arbiters by name |
+//! | [`assembly`] | [`Bat`]: the parts by name (cues, loops, arbiters, classes, arenas), the agent, the world, the training environment |
 //! | [`bank`] | where echoes come from: `procedural`, `measured:DIR`, `layout:DIR` |
 //! | [`experiments`] | the paper's experiments (embedded) and the label traces carry |
 //! | [`policy`] | the committed default SEN (embedded) and policy files |
@@ -20,15 +20,16 @@
 //! A battery from code:
 //!
 //! ```
-//! use brooks_bat::{assembly, battery, experiments, BankSpec};
-//! use brooks_worlds::battery::BatteryConfig;
+//! use brooks_bat::{experiments, ArbiterChoice, BankSpec, Bat};
+//! use brooks_worlds::outcome::ForagingRates;
 //!
 //! # fn main() -> Result<(), brooks_bat::BatError> {
+//! let bat = Bat::reference()?; // the paper's cues, loops, arbiters, classes and arenas
 //! let spec = experiments::embedded("box-maze")?;
-//! let bank = BankSpec::Procedural.open(1)?;
-//! let arbiters = assembly::arbiters();
-//! let sen = assembly::ArbiterChoice::new(&arbiters, Some("sen"), None)?; // the committed policy
-//! let report = battery::run(&spec, bank, &arbiters, &sen, &BatteryConfig::new(4, 1))?;
+//! let bank = BankSpec::Procedural.open(&bat.catalog.classes, 1)?;
+//! let sen = ArbiterChoice::new(&bat.arbiters, Some("sen"), None)?; // the committed policy
+//! let config = bat.battery_config(&spec, 4, 1); // 4 episodes, seed 1
+//! let report = bat.battery(&spec, bank, &sen, &config)?;
 //! let rates = report.rates();
 //! assert_eq!(report.episodes.len(), 4);
 //! assert!((0.0..=1.0).contains(&rates.success));
@@ -45,7 +46,7 @@ pub mod policy;
 pub mod reproduce;
 pub mod training;
 
-pub use assembly::{ArbiterChoice, ArbiterRegistry, BatAgent, BatArbiter};
+pub use assembly::{ArbiterChoice, ArbiterRegistry, Bat, BatAgent, BatArbiter};
 pub use bank::BankSpec;
 pub use error::BatError;
 pub use policy::{Policy, PolicySource};

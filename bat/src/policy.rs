@@ -2,10 +2,7 @@
 //! the paper's bat flies from anywhere) or a file, loaded once, checked against the bat's
 //! loops and named by its verified content hash.
 
-use crate::assembly;
 use crate::BatError;
-use brooks::{Arbiter, BinauralEnvelope};
-use brooks_behaviors::EchoCues;
 use brooks_sen::policy::{self, PolicyMeta};
 use brooks_sen::Sen;
 use std::fmt;
@@ -79,9 +76,8 @@ impl Policy {
             path: name.clone(),
             source: e,
         })?;
-        let sen = Sen::from_policy(weights, &meta);
-        <Sen as Arbiter<BinauralEnvelope, EchoCues>>::accepts(&sen, &assembly::loop_names())
-            .map_err(|reason| BatError::Invalid(format!("{name}: {reason}")))?;
+        // Its actions are checked against the agent's loops when the agent is assembled.
+        let sen = Sen::from_policy(weights, &meta).named(name);
         Ok(Self {
             source: source.clone(),
             hash,

@@ -3,14 +3,15 @@
 //! the paper's figures beside ours. What is computed lives here; the `brooks reproduce`
 //! command writes it out and draws the figures.
 
-use crate::assembly::{ArbiterChoice, ArbiterRegistry};
+use crate::assembly::{ArbiterChoice, Bat};
 use crate::bank::BankSpec;
+use crate::battery::ForagingReport;
 use crate::experiments::{self, RunLabel, PAPER_BATTERIES};
 use crate::BatError;
-use brooks_worlds::battery::{BatteryConfig, BatteryReport, EpisodeResult, TraceMode};
+use brooks::battery::{EpisodeResult, TraceMode};
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::experiment::PaperFigures;
-use brooks_worlds::outcome::{Label, Rates};
+use brooks_worlds::outcome::{ForagingEpisode, ForagingRates, Label, Rates};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -99,7 +100,7 @@ pub struct Partial {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BatteryRun {
     pub name: String,
-    pub report: BatteryReport,
+    pub report: ForagingReport,
     /// JSON Lines of the traced episodes.
     pub traces: String,
     pub seconds: f64,
@@ -126,8 +127,8 @@ impl Reproduction {
     /// returns the callback that receives its kept-episode count as it grows.
     pub fn run(
         &self,
+        bat: &Bat,
         bank: Arc<EchoBank>,
-        registry: &ArbiterRegistry,
         choice: &ArbiterChoice,
         progress: &mut Progress<'_>,
     ) -> Result<Partial, BatError> {
@@ -136,7 +137,7 @@ impl Reproduction {
         for (name, text) in self.batteries() {
             let spec = experiments::parse(text, &format!("specs/experiments/{name}.toml"))?;
             let episodes = self.scaled(spec.run.episodes);
-            let mut config = BatteryConfig::new(episodes, battery_seed(self.seed, name));
+            let mut config = bat.battery_config(&spec, episodes, battery_seed(self.seed, name));
             config.shard = (self.shard.index, self.shard.count);
             config.trace = self.trace;
             // The echo figure (paper Fig. 5) reads the box maze's percepts.
@@ -153,8 +154,7 @@ impl Reproduction {
             .to_label();
             let on_progress = progress(name, episodes.div_ceil(self.shard.count));
             let started = Instant::now();
-            let report =
-                crate::battery::run_with_progress(&spec, bank.clone(), registry, choice, &config, &*on_progress)?;
+            let report = bat.battery_with_progress(&spec, bank.clone(), choice, &config, &*on_progress)?;
             let traces = String::from_utf8_lossy(&report.traces).into_owned();
             batteries.push(BatteryRun {
                 name: name.to_string(),
@@ -209,8 +209,7 @@ pub fn merge(mut parts: Vec<Partial>) -> Result<Partial, BatError> {
                 b.name
             )));
         }
-        let report =
-            BatteryReport::merge(runs.iter().map(|r| r.report.clone()).collect()).map_err(BatError::Invalid)?;
+        let report = ForagingReport::merge(runs.iter().map(|r| r.report.clone()).collect())?;
         batteries.push(BatteryRun {
             name: b.name.clone(),
             report,
@@ -228,12 +227,15 @@ pub fn merge(mut parts: Vec<Partial>) -> Result<Partial, BatError> {
 /// The fraction of steps each loop drove over the first `first` and the last `last` steps of
 /// successful episodes (the paper's approach-loop figures, §7), by loop name.
 pub fn loop_shares(
-    episodes: &[EpisodeResult],
+    episodes: &[EpisodeResult<ForagingEpisode>],
     loops: &[String],
     first: usize,
     last: usize,
 ) -> (BTreeMap<String, f64>, BTreeMap<String, f64>) {
-    let successes: Vec<&EpisodeResult> = episodes.iter().filter(|e| e.outcome.label == Label::Success).collect();
+    let successes: Vec<&EpisodeResult<ForagingEpisode>> = episodes
+        .iter()
+        .filter(|e| e.outcome.outcome.label == Label::Success)
+        .collect();
     let share = |window: &dyn Fn(&[u8]) -> Vec<u8>| -> BTreeMap<String, f64> {
         let mut counts = vec![0usize; loops.len()];
         let mut total = 0usize;
@@ -334,17 +336,21 @@ mod tests {
         let episode = |label, selections: Vec<u8>| EpisodeResult {
             index: 0,
             seed: 0,
-            outcome: Outcome {
-                label,
-                relaxed_success: label == Label::Success,
-            },
-            ending: Ending::Other,
             steps: selections.len() as u64,
-            timed_out: false,
-            captures: 0,
+            truncated: false,
             selections,
-            track: Vec::new(),
             scores: Vec::new(),
+            scores_per_step: 0,
+            outcome: ForagingEpisode {
+                outcome: Outcome {
+                    label,
+                    relaxed_success: label == Label::Success,
+                },
+                ending: Ending::Other,
+                timed_out: false,
+                captures: 0,
+                track: Vec::new(),
+            },
         };
         let loops = vec!["avoid".to_string(), "approach".to_string(), "dock".to_string()];
         let episodes = [

@@ -2,9 +2,10 @@
 //! experiments of its phases, the training environment moved through the curriculum, and the
 //! backend a schedule asks for.
 
-use crate::assembly::{self, TrainingEnv};
+use crate::assembly::{Bat, TrainingEnv};
 use crate::experiments;
 use crate::BatError;
+use brooks::spec::StartSpec;
 use brooks::{BinauralEnvelope, EnvError, Environment, Transition};
 use brooks_sen::config::{BackendKind, TrainingSpec};
 use brooks_sen::native::NativeBackend;
@@ -12,7 +13,7 @@ use brooks_sen::network::{Backend, Weights};
 use brooks_sen::train::Curriculum;
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoInfo;
-use brooks_worlds::experiment::ExperimentSpec;
+use brooks_worlds::experiment::{ExperimentSpec, Task};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -38,15 +39,41 @@ impl Schedule {
             .map(|p| experiments::load(&dir.join(&p.experiment)))
             .collect::<Result<Vec<_>, _>>()?;
         if let Some(first) = phases.first() {
-            if let Some(other) = phases.iter().find(|p| p.arena != first.arena) {
-                return Err(BatError::Invalid(format!(
-                    "{}: phase `{}` changes the arena; a curriculum switches tasks within one arena",
+            let fail = |what: &str, other: &ExperimentSpec| {
+                Err(BatError::Invalid(format!(
+                    "{}: phase `{}` changes {what}; a curriculum switches tasks, not worlds or agents",
                     path.display(),
                     other.name
+                )))
+            };
+            for other in &phases {
+                if other.arena != first.arena {
+                    return fail("the arena", other);
+                }
+                if other.agent.loops != first.agent.loops || other.agent.cues != first.agent.cues {
+                    return fail("the agent", other);
+                }
+                if other.task.target.is_some() != first.task.target.is_some() {
+                    return fail("whether a target is placed", other);
+                }
+            }
+            // The network chooses between the agent's loops: one action per loop, in order.
+            let loops = first.agent.loops.len();
+            if spec.architecture.actions != loops {
+                return Err(BatError::Invalid(format!(
+                    "{}: key `architecture.actions`: {} actions, but the agent of its phases has {loops} loops ({})",
+                    path.display(),
+                    spec.architecture.actions,
+                    first.agent.loops.join(", ")
                 )));
             }
         }
         Ok(Self { spec, text, phases })
+    }
+
+    /// The loops the network chooses between (its action names, in order).
+    pub fn actions(&self) -> Vec<String> {
+        self.phases.first().map(|p| p.agent.loops.clone()).unwrap_or_default()
     }
 
     /// The backend the spec asks for, holding `weights`.
@@ -76,17 +103,24 @@ impl Schedule {
 /// The training environment moved through the curriculum's phases.
 pub struct CurriculumEnv {
     env: TrainingEnv,
-    phases: Vec<ExperimentSpec>,
+    /// Each phase's task, resolved, and its start.
+    phases: Vec<(Task, StartSpec)>,
 }
 
 impl CurriculumEnv {
-    pub fn new(phases: &[ExperimentSpec], bank: Arc<EchoBank>) -> Result<Self, BatError> {
+    /// The environment of `phases` (resolved against `bat`'s catalog up front, so that a bad
+    /// phase fails here, not when the curriculum reaches it).
+    pub fn new(bat: &Bat, phases: &[ExperimentSpec], bank: Arc<EchoBank>) -> Result<Self, BatError> {
         let first = phases
             .first()
             .ok_or_else(|| BatError::Invalid("a training spec needs at least one phase".into()))?;
+        let resolved = phases
+            .iter()
+            .map(|p| Ok((bat.world_of(p)?.task, p.run.start)))
+            .collect::<Result<Vec<_>, BatError>>()?;
         Ok(Self {
-            env: assembly::training_env(first, bank)?,
-            phases: phases.to_vec(),
+            env: bat.training_env(first, bank)?,
+            phases: resolved,
         })
     }
 }
@@ -109,8 +143,8 @@ impl Environment for CurriculumEnv {
 
 impl Curriculum for CurriculumEnv {
     fn set_phase(&mut self, phase: usize) {
-        if let Some(p) = self.phases.get(phase) {
-            self.env.world_mut().set_task(&p.task, &p.run.start);
+        if let Some((task, start)) = self.phases.get(phase) {
+            self.env.world_mut().set_task(task, start);
         }
     }
 }

@@ -6,7 +6,7 @@
 //! its Fig. and results come from the code's law, which is what this loop implements.
 
 use crate::echo_cues::EchoCues;
-use crate::CALL_RATE_HZ;
+use crate::{check_call_rate, CALL_RATE_HZ};
 use brooks::units::{deg_per_step_to_rad_s, m_per_step_to_m_s};
 use brooks::{Behavior, BehaviorContext, CommandBounds, MotorCommand};
 use std::borrow::Cow;
@@ -34,15 +34,20 @@ pub fn approach_turn_deg_per_step(iid_db: f64) -> f64 {
 pub struct Approach;
 
 impl<F: AsRef<EchoCues>> Behavior<F> for Approach {
-    fn propose(&mut self, cues: &F, _ctx: &mut BehaviorContext<'_>) -> MotorCommand {
+    fn propose(&mut self, cues: &F, ctx: &mut BehaviorContext<'_>) -> MotorCommand {
         let cues = cues.as_ref();
         // d_e comes from a table starting at 0.04 m; clamp so that a hand-built frame with a
         // negative distance cannot make the bat fly backwards.
         let d = cues.onset_distance_m.max(0.04);
+        let rate = 1.0 / ctx.dt_s;
         MotorCommand::new(
-            m_per_step_to_m_s(approach_move_m_per_step(d), CALL_RATE_HZ),
-            deg_per_step_to_rad_s(approach_turn_deg_per_step(cues.iid_db), CALL_RATE_HZ),
+            m_per_step_to_m_s(approach_move_m_per_step(d), rate),
+            deg_per_step_to_rad_s(approach_turn_deg_per_step(cues.iid_db), rate),
         )
+    }
+
+    fn check_step(&self, dt_s: f64) -> Result<(), String> {
+        check_call_rate(dt_s)
     }
 
     fn name(&self) -> Cow<'static, str> {
@@ -71,12 +76,7 @@ mod tests {
             ..EchoCues::default()
         };
         let mut rng = SeedTree::new(0).rng();
-        let mut ctx = BehaviorContext {
-            step: 0,
-            dt_s: 0.02,
-            status: brooks::LoopStatus::Inactive,
-            rng: &mut rng,
-        };
+        let mut ctx = BehaviorContext::new(0, 0.02, brooks::LoopStatus::Inactive, None, &mut rng);
         Behavior::<EchoCues>::propose(&mut Approach, &cues, &mut ctx)
     }
 

@@ -13,7 +13,7 @@
 //! °/step; [`Avoid`] does the same and converts once.
 
 use crate::echo_cues::EchoCues;
-use crate::CALL_RATE_HZ;
+use crate::{check_call_rate, CALL_RATE_HZ};
 use brooks::units::{deg_per_step_to_rad_s, m_per_step_to_m_s};
 use brooks::{Behavior, BehaviorContext, CommandBounds, MotorCommand};
 use rand::Rng as _;
@@ -64,10 +64,12 @@ impl<F: AsRef<EchoCues>> Behavior<F> for Avoid {
         } else {
             -sign(cues.iid_db) * avoid_turn_magnitude_deg_per_step(step_move)
         };
-        MotorCommand::new(
-            m_per_step_to_m_s(step_move, CALL_RATE_HZ),
-            deg_per_step_to_rad_s(turn, CALL_RATE_HZ),
-        )
+        let rate = 1.0 / ctx.dt_s;
+        MotorCommand::new(m_per_step_to_m_s(step_move, rate), deg_per_step_to_rad_s(turn, rate))
+    }
+
+    fn check_step(&self, dt_s: f64) -> Result<(), String> {
+        check_call_rate(dt_s)
     }
 
     fn name(&self) -> Cow<'static, str> {
@@ -98,12 +100,7 @@ mod tests {
             ..EchoCues::default()
         };
         let mut rng = SeedTree::new(0).rng();
-        let mut ctx = BehaviorContext {
-            step: 0,
-            dt_s: 0.02,
-            status: brooks::LoopStatus::Inactive,
-            rng: &mut rng,
-        };
+        let mut ctx = BehaviorContext::new(0, 0.02, brooks::LoopStatus::Inactive, None, &mut rng);
         Behavior::<EchoCues>::propose(&mut Avoid, &cues, &mut ctx)
     }
 

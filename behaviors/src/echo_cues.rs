@@ -3,7 +3,7 @@
 
 use crate::iid::{IidConfig, IidCue};
 use crate::onset::{Background, OnsetConfig, OnsetCue, Subtracted};
-use brooks::{BinauralEnvelope, Cue, CueExtractor, CueFrame, Rng};
+use brooks::{BinauralEnvelope, Cue, CueContext, CueExtractor, CueFrame, CueKind};
 use serde::{Deserialize, Serialize};
 
 /// The cues of one step. Units in the names.
@@ -11,7 +11,9 @@ use serde::{Deserialize, Serialize};
 pub struct EchoCues {
     /// Index of the onset bin (0–49).
     pub onset_bin: f64,
-    /// Echo-onset distance d_e.
+    /// Echo-onset distance d_e. Reads 0.46 m for any range from about 0.15 to 0.5 m and
+    /// nothing (3.51 m) below about 0.15 m: the emission leak masks those bins (see
+    /// [`crate::onset`], "Near-range limit").
     pub onset_distance_m: f64,
     /// Interaural intensity difference; > 0 when the left ear is louder.
     pub iid_db: f64,
@@ -53,6 +55,14 @@ impl CueFrame for EchoCues {
             4 => self.window_right,
             5 => self.silent,
             _ => f64::NAN,
+        }
+    }
+
+    fn kind(index: usize) -> CueKind {
+        match index {
+            0 => CueKind::Integer,
+            5 => CueKind::Flag,
+            _ => CueKind::Continuous,
         }
     }
 
@@ -117,11 +127,11 @@ impl CueExtractor<BinauralEnvelope> for EchoCueExtractor {
         };
     }
 
-    fn extract(&mut self, percept: &BinauralEnvelope, rng: &mut Rng, frame: &mut EchoCues) {
+    fn extract(&mut self, percept: &BinauralEnvelope, ctx: &mut CueContext<'_>, frame: &mut EchoCues) {
         self.background.subtract(percept, &mut self.scratch.0);
-        let onset = self.onset.extract(&self.scratch.0, rng);
+        let onset = self.onset.extract(&self.scratch.0, ctx.rng);
         self.scratch.1 = onset;
-        let iid = self.iid.extract(&self.scratch, rng);
+        let iid = self.iid.extract(&self.scratch, ctx.rng);
         *frame = EchoCues {
             onset_bin: onset.bin as f64,
             onset_distance_m: onset.distance_m,

@@ -22,4 +22,20 @@ pub use iid::{IidConfig, IidCue};
 pub use onset::{OnsetConfig, OnsetCue, ONSET_DISTANCE_TABLE_M};
 
 /// The call rate of the bat, 50 Hz (paper §II; code `freq_call = 50`): one step is 20 ms.
+/// The avoid and approach laws are written per step at this rate (docs/reference-model.md
+/// §4), so these loops run at this rate only.
 pub const CALL_RATE_HZ: f64 = 50.0;
+
+/// The loops' step check: the experiment's step must be the one their per-step laws were
+/// written for (an assembly at another call rate is refused, rather than flying the laws at
+/// another speed).
+pub fn check_call_rate(dt_s: f64) -> Result<(), String> {
+    if (dt_s * CALL_RATE_HZ - 1.0).abs() < 1e-9 {
+        Ok(())
+    } else {
+        Err(format!(
+            "its laws are written per step at the paper's {CALL_RATE_HZ} Hz call rate (steps of {} s)",
+            1.0 / CALL_RATE_HZ
+        ))
+    }
+}

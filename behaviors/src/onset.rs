@@ -5,6 +5,14 @@
 //! from the reference code's 50-value table. With no loud bin, or when the first loud bin is
 //! bin 0, the onset is bin 49 (d_e = 3.51 m): numpy's `argmax` of an all-false mask is 0,
 //! and the code maps 0 to 49.
+//!
+//! **Near-range limit.** The emission leak fills the first bins of every recording, and the
+//! background subtracted from them masks whatever an echo adds there: an object nearer than
+//! about 0.5 m reads as d_e = 0.46 m (bin 6) for any true range from about 0.15 m to 0.5 m,
+//! and below about 0.15 m nothing is heard at all (d_e = 3.51 m, as for silence). A loop that
+//! must act within centimetres of a target (docking) cannot range it with this cue there:
+//! it integrates its own motion from the last reliable reading instead, with the efference
+//! copy (`BehaviorContext::executed`). See docs/reference-model.md §3.
 
 use brooks::{BinauralEnvelope, Cue, Rng};
 use serde::{Deserialize, Serialize};

@@ -2,7 +2,9 @@
 //! user of the loops would state.
 
 use brooks::testkit::{check_behavior, cue_frame, ContractConfig};
-use brooks::{Behavior, BehaviorContext, BinauralEnvelope, CueExtractor, LoopStatus, MotorCommand, SeedTree};
+use brooks::{
+    Behavior, BehaviorContext, BinauralEnvelope, CueContext, CueExtractor, LoopStatus, MotorCommand, SeedTree,
+};
 use brooks_behaviors::onset::GLOMAX;
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues, ONSET_DISTANCE_TABLE_M};
 use proptest::prelude::*;
@@ -22,18 +24,20 @@ fn cues_of(percept: &BinauralEnvelope, reference: Option<&BinauralEnvelope>, see
     let mut x = EchoCueExtractor::default();
     x.reset(reference);
     let mut frame = EchoCues::default();
-    x.extract(percept, &mut SeedTree::new(seed).rng(), &mut frame);
+    let mut rng = SeedTree::new(seed).rng();
+    let mut ctx = CueContext {
+        step: 0,
+        dt_s: 0.02,
+        executed: None,
+        rng: &mut rng,
+    };
+    x.extract(percept, &mut ctx, &mut frame);
     frame
 }
 
 fn propose<B: Behavior<EchoCues>>(b: &mut B, cues: &EchoCues) -> MotorCommand {
     let mut rng = SeedTree::new(9).rng();
-    let mut ctx = BehaviorContext {
-        step: 0,
-        dt_s: 0.02,
-        status: LoopStatus::Active,
-        rng: &mut rng,
-    };
+    let mut ctx = BehaviorContext::new(0, 0.02, LoopStatus::Active, None, &mut rng);
     b.propose(cues, &mut ctx)
 }
 

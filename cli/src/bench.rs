@@ -3,8 +3,9 @@
 //! For the medians of the hot paths, use the criterion benchmarks (`cargo bench`).
 
 use brooks::{Environment, SeedTree};
+use brooks_bat::assembly::TrainingEnv;
 use brooks_bat::training::{CurriculumEnv, Schedule};
-use brooks_bat::{assembly, experiments, BankSpec};
+use brooks_bat::{experiments, BankSpec, Bat};
 use rand::Rng as _;
 use serde_json::json;
 use std::error::Error;
@@ -71,13 +72,14 @@ pub fn run(args: &BenchArgs) -> Result<(), Box<dyn Error>> {
 
 fn env(a: &EnvArgs) -> Result<(), Box<dyn Error>> {
     let spec = experiments::load(&a.spec)?;
-    let bank = a.bank.open(a.seed)?;
+    let bat = Bat::reference()?;
+    let bank = a.bank.open(&bat.catalog.classes, a.seed)?;
     bank.warm()?;
-    let mut env = assembly::training_env(&spec, bank.clone())?;
+    let mut env = bat.training_env(&spec, bank.clone())?;
     let mut rng = SeedTree::new(a.seed).child("bench-actions").rng();
     let mut episode = 0u64;
     env.reset(episode)?;
-    let mut step = |env: &mut assembly::TrainingEnv| -> Result<(), Box<dyn Error>> {
+    let mut step = |env: &mut TrainingEnv| -> Result<(), Box<dyn Error>> {
         let action = rng.gen_range(0..2usize);
         let t = env.step(&action)?;
         if t.terminated || t.truncated {
@@ -95,8 +97,9 @@ fn env(a: &EnvArgs) -> Result<(), Box<dyn Error>> {
     }
     let seconds = started.elapsed().as_secs_f64();
     let us_per_step = 1e6 * seconds / a.steps.max(1) as f64;
+    let isa = brooks::isa::selected();
     println!(
-        "{} steps of the training env ({}) in {:.2} s: {:.1} µs per step, {:.0} steps/s; bank cache {:.0} MB",
+        "{} steps of the training env ({}) in {:.2} s: {:.1} µs per step, {:.0} steps/s; bank cache {:.0} MB; kernels on {isa}",
         a.steps,
         spec.name,
         seconds,
@@ -107,7 +110,7 @@ fn env(a: &EnvArgs) -> Result<(), Box<dyn Error>> {
     if a.json {
         println!(
             "{}",
-            json!({ "steps_per_s": 1e6 / us_per_step, "us_per_step": us_per_step })
+            json!({ "steps_per_s": 1e6 / us_per_step, "us_per_step": us_per_step, "instruction_set": isa })
         );
     }
     Ok(())
@@ -121,9 +124,10 @@ fn train(a: &TrainBenchArgs) -> Result<(), Box<dyn Error>> {
     schedule.spec.dqn.batch_size = a.batch;
     schedule.spec.dqn.replay_capacity = schedule.spec.dqn.replay_capacity.max(a.batch);
     let spec = schedule.spec.clone();
-    let bank = BankSpec::Procedural.open(a.seed)?;
+    let bat = Bat::reference()?;
+    let bank = BankSpec::Procedural.open(&bat.catalog.classes, a.seed)?;
     bank.warm()?;
-    let make = || CurriculumEnv::new(&schedule.phases, bank.clone());
+    let make = || CurriculumEnv::new(&bat, &schedule.phases, bank.clone());
     let weights = Weights::initial(&spec.architecture, SeedTree::new(a.seed).child("sen"));
     let backend = NativeBackend::new(weights.clone(), spec.dqn.adam);
     let dir = std::env::temp_dir().join(format!("brooks-bench-train-{}", std::process::id()));

@@ -1,9 +1,8 @@
 //! `brooks compare SPEC --arbiters sen,rule,…`: the same episodes (same seeds) under each
 //! arbiter, one table — the first question of a researcher swapping arbiters.
 
-use brooks_bat::{assembly, battery, experiments, ArbiterChoice, BankSpec, PolicySource};
-use brooks_worlds::battery::BatteryConfig;
-use brooks_worlds::outcome::Rates;
+use brooks_bat::{experiments, ArbiterChoice, BankSpec, Bat, PolicySource};
+use brooks_worlds::outcome::{ForagingRates, Rates};
 use serde_json::json;
 use std::error::Error;
 use std::fmt::Write as _;
@@ -43,8 +42,9 @@ pub struct CompareArgs {
 
 pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     let spec = experiments::load(&args.spec)?;
-    let bank = args.bank.open(args.bank_seed)?;
-    let registry = assembly::arbiters();
+    let bat = Bat::reference()?;
+    let bank = args.bank.open(&bat.catalog.classes, args.bank_seed)?;
+    let registry = &bat.arbiters;
     let policy = args.policy.clone().map(PolicySource::File);
     // Resolve every name first, so that a typo fails before the first battery runs.
     let choices = args
@@ -52,10 +52,10 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
         .iter()
         .map(|name| {
             let policy = (name == "sen").then_some(policy.as_ref()).flatten();
-            ArbiterChoice::new(&registry, Some(name), policy)
+            ArbiterChoice::new(registry, Some(name), policy)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let config = BatteryConfig::new(args.episodes.unwrap_or(spec.run.episodes), args.seed);
+    let config = bat.battery_config(&spec, args.episodes.unwrap_or(spec.run.episodes), args.seed);
     let columns = ["success", "relaxed_success", "collision", "miss", "bail", "wrong_way"];
     let mut table = String::new();
     let _ = writeln!(
@@ -68,7 +68,7 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     let mut all = serde_json::Map::new();
     for choice in &choices {
         let t0 = Instant::now();
-        let report = battery::run(&spec, bank.clone(), &registry, choice, &config)?;
+        let report = bat.battery(&spec, bank.clone(), choice, &config)?;
         let rates: Rates = report.rates();
         let cells: Vec<String> = columns
             .iter()

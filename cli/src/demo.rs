@@ -1,7 +1,9 @@
 //! `brooks demo`: the bat's avoid and approach loops on the toy corridor, under a fixed, a
 //! random and a subsumption arbiter.
 
-use brooks::{run_episode, Agent, Arbiter, ArbiterInput, BinauralEnvelope, BoxedBehavior, Event, NoTrace, SeedTree};
+use brooks::{
+    run_episode, Agent, Arbiter, ArbiterInput, BinauralEnvelope, BoxedBehavior, EpisodeRules, Event, NoTrace, SeedTree,
+};
 use brooks_arbiters::{Fixed, Layer, Priority, RandomChoice};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
 use brooks_worlds::toy::{IdealEar, ToySpec, ToyWorld};
@@ -22,21 +24,30 @@ pub struct DemoArgs {
 }
 
 type BatArbiter = Box<dyn Arbiter<BinauralEnvelope, EchoCues> + Send>;
-type MakeArbiter = fn() -> BatArbiter;
+/// An arbiter of the demo, from the names of the loop that steers away and the one that
+/// steers toward the food.
+type MakeArbiter = fn(&str, &str) -> BatArbiter;
 
-fn subsumption() -> BatArbiter {
+/// The bat's two loops, and their names (the first steers away, the second toward).
+fn loops() -> (Vec<BoxedBehavior<EchoCues>>, String, String) {
+    let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
+    let (away, toward) = (loops[0].name().into_owned(), loops[1].name().into_owned());
+    (loops, away, toward)
+}
+
+fn subsumption(away: &str, toward: &str) -> BatArbiter {
     Box::new(Priority::new(
         vec![
             Layer::new(
                 "obstacle-near",
-                "avoid",
+                away.to_string(),
                 |i: &ArbiterInput<'_, BinauralEnvelope, EchoCues>| {
                     i.cues.onset_distance_m <= 0.5 && i.cues.window_left + i.cues.window_right > 2.0
                 },
             ),
             Layer::new(
                 "isolated-packet",
-                "approach",
+                toward.to_string(),
                 |i: &ArbiterInput<'_, BinauralEnvelope, EchoCues>| {
                     // In the toy world food is a one-bin bump, a plant a three-bin one.
                     let k = i.cues.onset_bin as usize;
@@ -45,7 +56,7 @@ fn subsumption() -> BatArbiter {
                 },
             ),
         ],
-        "avoid",
+        away.to_string(),
     ))
 }
 
@@ -58,15 +69,16 @@ struct Rates {
 
 pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
     let arbiters: Vec<(&str, MakeArbiter)> = vec![
-        ("fixed:avoid", || Box::new(Fixed::new("avoid"))),
-        ("random", || Box::new(RandomChoice)),
+        ("fixed:avoid", |away, _| Box::new(Fixed::new(away.to_string()))),
+        ("random", |_, _| Box::new(RandomChoice)),
         ("priority", subsumption),
     ];
     let mut table = BTreeMap::new();
     let root = SeedTree::new(args.seed);
     for (name, make) in arbiters {
-        let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
-        let mut agent = Agent::new(IdealEar, EchoCueExtractor::default(), loops, make(), 0.02)?;
+        let (loops, away, toward) = loops();
+        let arbiter = make(&away, &toward);
+        let mut agent = Agent::new(IdealEar, EchoCueExtractor::default(), loops, arbiter, ToySpec::STEP_S)?;
         let mut world = ToyWorld::new(ToySpec::corridor());
         let mut rates = Rates::default();
         for e in 0..args.episodes {
@@ -75,7 +87,7 @@ pub fn run(args: &DemoArgs) -> Result<(), Box<dyn std::error::Error>> {
                 &mut world,
                 e,
                 root.child("episode").index(e),
-                1000,
+                &EpisodeRules::capped(1000),
                 "demo",
                 &mut NoTrace,
             )?;

@@ -10,11 +10,12 @@
 //! Thin: the bank sources, the cochlea and the `.npy` format are `brooks_worlds`'; this file
 //! only parses, checks the user's numbers against the bank grid and prints.
 
-use brooks_bat::BankSpec;
+use brooks_bat::{BankSpec, Bat};
+use brooks_worlds::classes::{ClassId, ClassRegistry, ObjectClass};
 use brooks_worlds::cochlea::{Cochlea, FULL_BINS};
 use brooks_worlds::echo_bank::layout::write_layout;
 use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
-use brooks_worlds::echo_bank::{BankGrid, CellId, Ear, EchoClass, EchoSource};
+use brooks_worlds::echo_bank::{BankGrid, CellId, Ear, EchoSource};
 use brooks_worlds::npy::{self, Matrix};
 use brooks_worlds::waveform::{METRES_PER_SAMPLE, SAMPLES};
 use serde::Serialize;
@@ -54,24 +55,6 @@ enum BankCommand {
     Export(ExportArgs),
 }
 
-/// The classes of the bank, as spelled on the command line.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-enum ClassArg {
-    Pole,
-    Plant,
-    Background,
-}
-
-impl From<ClassArg> for EchoClass {
-    fn from(c: ClassArg) -> Self {
-        match c {
-            ClassArg::Pole => EchoClass::Pole,
-            ClassArg::Plant => EchoClass::Plant,
-            ClassArg::Background => EchoClass::Background,
-        }
-    }
-}
-
 /// The microphones; positive azimuths (left) are louder in the left one (§11.6).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum EarArg {
@@ -94,17 +77,16 @@ struct SynthArgs {
     /// pole 0.25–2.5 m, plant 0.5–2.5 m in 0.25 m steps, docs/reference-model.md §1.2).
     #[arg(long, value_name = "BANK", default_value = "procedural")]
     bank: BankSpec,
-    /// Object class.
-    #[arg(long, value_enum)]
-    class: ClassArg,
-    /// Distance of the object from the head, m (ignored for background).
-    #[arg(
-        long,
-        value_name = "M",
-        allow_negative_numbers = true,
-        required_if_eq_any = [("class", "pole"), ("class", "plant")]
-    )]
+    /// Object class, by registered name (pole, plant, …), or background.
+    #[arg(long, value_name = "CLASS")]
+    class: String,
+    /// Distance of the object from the head, m (required but for the background).
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     distance: Option<f64>,
+    /// The head's bearing from the object's opening axis, whole degrees, for a class that
+    /// sounds different from different sides (the nearest recorded aspect is used).
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
+    aspect: f64,
     /// Azimuth of the object, whole degrees in −45…45, positive = left (the grid's 1° steps).
     #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_negative_numbers = true)]
     azimuth: f64,
@@ -180,49 +162,57 @@ fn azimuth_deg(azimuth: f64, grid: &BankGrid) -> std::result::Result<i32, String
 }
 
 /// The distance of a non-background cell: any finite value ≥ 0 for the procedural bank; a
-/// distance of the reference grid (§1.2) for file banks, returned as the grid spells it.
-fn distance_m(
-    class: EchoClass,
-    distance: Option<f64>,
-    bank: &BankSpec,
-    grid: &BankGrid,
-) -> std::result::Result<f64, String> {
-    if class == EchoClass::Background {
+/// distance of the class's grid (§1.2) for file banks, returned as the grid spells it.
+fn distance_m(class: &ObjectClass, distance: Option<f64>, bank: &BankSpec) -> std::result::Result<f64, String> {
+    if class.name == "background" {
         return Ok(0.0);
     }
-    let d = distance.ok_or_else(|| format!("--distance is required for a {class}"))?;
+    let name = &class.name;
+    let d = distance.ok_or_else(|| format!("--distance is required for a {name}"))?;
     if !d.is_finite() || d < 0.0 {
         return Err(format!("--distance {d}: must be a finite number of metres ≥ 0"));
     }
     if *bank == BankSpec::Procedural {
         return Ok(d);
     }
-    let on_grid = grid.distances(class);
+    let on_grid = &class.distances_m;
     on_grid.iter().copied().find(|g| (g - d).abs() < 1e-9).ok_or_else(|| {
         let list: Vec<String> = on_grid.iter().map(|g| g.to_string()).collect();
         format!(
-            "{class} at {d} m is not on the reference grid of {bank} (docs/reference-model.md §1.2): \
-             {class} distances are {} m; use --bank procedural for other distances",
+            "{name} at {d} m is not on the grid of {bank} (docs/reference-model.md §1.2): \
+             {name} distances are {} m; use --bank procedural for other distances",
             list.join(", ")
         )
     })
 }
 
+/// A class by the name given on the command line.
+fn class_of(classes: &ClassRegistry, name: &str) -> Result<ClassId> {
+    Ok(classes.resolve(name)?)
+}
+
 /// A file bank, opened and validated (§11.1).
-fn open_file_bank(bank: &BankSpec) -> Result<Box<dyn EchoSource>> {
+fn open_file_bank(bank: &BankSpec, classes: &ClassRegistry) -> Result<Box<dyn EchoSource>> {
     match bank {
         BankSpec::Procedural => Err("internal: the procedural bank is not a file bank".into()),
-        bank => Ok(bank.source(ProceduralConfig::default())?),
+        bank => Ok(bank.source(classes, ProceduralConfig::default())?),
     }
 }
 
 fn synth(a: &SynthArgs) -> Result<()> {
     let grid = BankGrid::reference();
-    let class = EchoClass::from(a.class);
+    let bat = Bat::reference()?;
+    let classes = &bat.catalog.classes;
+    let id = class_of(classes, &a.class)?;
+    let class = classes.class(id);
+    if !a.aspect.is_finite() {
+        return Err(format!("--aspect {}: must be a finite number of degrees", a.aspect).into());
+    }
     let cell = CellId {
-        class,
-        distance_m: distance_m(class, a.distance, &a.bank, &grid)?,
+        class: id,
+        distance_m: distance_m(class, a.distance, &a.bank)?,
         azimuth_deg: azimuth_deg(a.azimuth, &grid)?,
+        aspect_deg: class.nearest_aspect(a.aspect),
     };
     if a.repeats == 0 {
         return Err("--repeats must be at least 1".into());
@@ -236,7 +226,7 @@ fn synth(a: &SynthArgs) -> Result<()> {
                 ..Default::default()
             });
             let data = (0..a.repeats)
-                .flat_map(|r| source.recording(cell, r, ear == Ear::Left))
+                .flat_map(|r| source.recording(class, cell, r, ear == Ear::Left))
                 .collect();
             let m = Matrix {
                 rows: a.repeats,
@@ -246,8 +236,8 @@ fn synth(a: &SynthArgs) -> Result<()> {
             (m, source.describe())
         }
         bank => {
-            let source = open_file_bank(bank)?;
-            let recordings = source.recordings(cell).map_err(|e| format!("{bank}: {e}"))?;
+            let source = open_file_bank(bank, classes)?;
+            let recordings = source.recordings(class, cell).map_err(|e| format!("{bank}: {e}"))?;
             let all = recordings.ear(ear);
             if a.repeats > all.rows {
                 let plural = if all.rows == 1 { "" } else { "s" };
@@ -260,7 +250,7 @@ fn synth(a: &SynthArgs) -> Result<()> {
             let data = all
                 .data
                 .get(..a.repeats * all.columns)
-                .ok_or_else(|| format!("{bank}: {cell}: fewer samples than its shape says"))?;
+                .ok_or_else(|| format!("{bank}: {}: fewer samples than its shape says", cell.describe(classes)))?;
             let m = Matrix {
                 rows: a.repeats,
                 columns: all.columns,
@@ -275,9 +265,10 @@ fn synth(a: &SynthArgs) -> Result<()> {
         Ear::Right => "right",
     };
     println!(
-        "wrote {} × {} recordings of {cell}, {ear_name} ear, from {describe} to {}",
+        "wrote {} × {} recordings of {}, {ear_name} ear, from {describe} to {}",
         m.rows,
         m.columns,
+        cell.describe(classes),
         a.out.display()
     );
     Ok(())
@@ -352,6 +343,8 @@ fn envelope(a: &EnvelopeArgs) -> Result<()> {
 }
 
 fn export(a: &ExportArgs) -> Result<()> {
+    let bat = Bat::reference()?;
+    let classes = &bat.catalog.classes;
     let source: Box<dyn EchoSource> = match &a.bank {
         BankSpec::Procedural => {
             if a.repeats == 0 {
@@ -363,10 +356,10 @@ fn export(a: &ExportArgs) -> Result<()> {
                 ..Default::default()
             }))
         }
-        bank => open_file_bank(bank)?,
+        bank => open_file_bank(bank, classes)?,
     };
-    let cells = source.grid().cells().len();
-    let written = write_layout(source.as_ref(), &a.out).map_err(|e| format!("export of {}: {e}", a.bank))?;
+    let cells = source.grid().cells(classes).len();
+    let written = write_layout(source.as_ref(), classes, &a.out).map_err(|e| format!("export of {}: {e}", a.bank))?;
     println!(
         "wrote {written} files ({cells} cells × 2 ears) from {} to {}",
         source.describe(),
@@ -393,23 +386,24 @@ mod tests {
 
     #[test]
     fn file_banks_take_only_grid_distances() {
-        let g = BankGrid::reference();
+        let bat = Bat::reference().unwrap();
+        let c = &bat.catalog.classes;
+        let class = |name: &str| c.class(c.resolve(name).unwrap()).clone();
+        let (pole, plant, background) = (class("pole"), class("plant"), class("background"));
         let layout = BankSpec::Layout("x".into());
-        assert_eq!(
-            distance_m(EchoClass::Pole, Some(1.1), &BankSpec::Procedural, &g),
-            Ok(1.1)
-        );
-        assert_eq!(
-            distance_m(EchoClass::Pole, Some(0.0), &BankSpec::Procedural, &g),
-            Ok(0.0)
-        );
-        assert_eq!(distance_m(EchoClass::Pole, Some(0.25), &layout, &g), Ok(0.25));
-        assert_eq!(distance_m(EchoClass::Plant, Some(1.0 + 1e-12), &layout, &g), Ok(1.0));
-        let err = distance_m(EchoClass::Plant, Some(0.25), &layout, &g).unwrap_err();
+        assert_eq!(distance_m(&pole, Some(1.1), &BankSpec::Procedural), Ok(1.1));
+        assert_eq!(distance_m(&pole, Some(0.0), &BankSpec::Procedural), Ok(0.0));
+        assert_eq!(distance_m(&pole, Some(0.25), &layout), Ok(0.25));
+        assert_eq!(distance_m(&plant, Some(1.0 + 1e-12), &layout), Ok(1.0));
+        let err = distance_m(&plant, Some(0.25), &layout).unwrap_err();
         assert!(err.contains("0.5, 0.75, 1, 1.25, 1.5, 1.75, 2, 2.25, 2.5 m"), "{err}");
-        assert!(distance_m(EchoClass::Pole, Some(-1.0), &BankSpec::Procedural, &g).is_err());
-        assert!(distance_m(EchoClass::Pole, None, &BankSpec::Procedural, &g).is_err());
-        assert_eq!(distance_m(EchoClass::Background, Some(7.0), &layout, &g), Ok(0.0));
-        assert_eq!(distance_m(EchoClass::Background, None, &layout, &g), Ok(0.0));
+        assert!(distance_m(&pole, Some(-1.0), &BankSpec::Procedural).is_err());
+        assert!(distance_m(&pole, None, &BankSpec::Procedural).is_err());
+        assert_eq!(distance_m(&background, Some(7.0), &layout), Ok(0.0));
+        assert_eq!(distance_m(&background, None, &layout), Ok(0.0));
+        assert!(class_of(c, "flower")
+            .unwrap_err()
+            .to_string()
+            .contains("registered: pole, plant"));
     }
 }

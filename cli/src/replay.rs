@@ -4,7 +4,7 @@
 use brooks::trace::{EpisodeHeader, TraceLine};
 use brooks::{run_episode, JsonlTrace, SeedTree};
 use brooks_bat::experiments::{self, RunLabel};
-use brooks_bat::{assembly, ArbiterChoice, BankSpec, PolicySource};
+use brooks_bat::{ArbiterChoice, BankSpec, Bat, PolicySource};
 use std::error::Error;
 use std::path::PathBuf;
 
@@ -47,7 +47,11 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
         )
     })?;
     let spec = experiments::parse(&label.spec, &format!("{} (from the trace)", label.experiment))?;
-    let bank = label.bank.parse::<BankSpec>()?.open(label.bank_seed)?;
+    let bat = Bat::reference()?;
+    let bank = label
+        .bank
+        .parse::<BankSpec>()?
+        .open(&bat.catalog.classes, label.bank_seed)?;
     // The policy the trace names, unless the user gives another; the trace's must still be
     // the one it was recorded with.
     let policy = match (&args.policy, &label.policy) {
@@ -55,8 +59,7 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
         (None, Some(recorded)) => Some(recorded.parse::<PolicySource>()?),
         (None, None) => None,
     };
-    let registry = assembly::arbiters();
-    let choice = ArbiterChoice::new(&registry, Some(&label.arbiter), policy.as_ref())?;
+    let choice = ArbiterChoice::new(&bat.arbiters, Some(&label.arbiter), policy.as_ref())?;
     let hash = choice.policy().map(|p| p.hash.clone());
     if args.policy.is_none() && hash != label.policy_hash {
         return Err(format!(
@@ -66,15 +69,15 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
         .into());
     }
     let percepts = recorded.iter().any(|l| l.contains("\"percept\":"));
-    let mut agent = assembly::agent(&spec, choice.build(&registry)?)?;
-    let mut world = assembly::world(&spec, bank);
+    let mut agent = bat.agent(&spec, choice.build(&bat.arbiters)?)?;
+    let mut world = bat.echo_vr(&spec, &bat.world_of(&spec)?, bank);
     let mut trace = JsonlTrace::new(Vec::new()).with_percepts(percepts);
     run_episode(
         &mut agent,
         &mut world,
         header.episode,
         SeedTree::new(header.seed),
-        spec.run.max_steps,
+        &spec.run.rules(),
         &header.label,
         &mut trace,
     )?;

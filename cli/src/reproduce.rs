@@ -4,12 +4,12 @@
 //! combines parts into what a single run writes.
 
 use crate::figures::{self, EpisodeFigure, HeatMap, LearningCurve, OutcomeBars};
+use brooks::battery::{EpisodeResult, TraceMode};
 use brooks::trace::TraceLine;
+use brooks_bat::battery::ForagingReport;
 use brooks_bat::reproduce::{self, BatteryResults, Partial, Reproduction, Shard};
-use brooks_bat::{assembly, ArbiterChoice, BankSpec, PolicySource};
-use brooks_worlds::arena::ArenaKind;
-use brooks_worlds::battery::{BatteryReport, EpisodeResult, TraceMode};
-use brooks_worlds::outcome::Label;
+use brooks_bat::{experiments, ArbiterChoice, BankSpec, Bat, PolicySource};
+use brooks_worlds::outcome::{ForagingEpisode, Label};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
 use std::error::Error;
@@ -65,14 +65,14 @@ pub struct ReproduceArgs {
 
 pub fn run(args: &ReproduceArgs) -> Result<(), Box<dyn Error>> {
     let started = Instant::now();
-    let registry = assembly::arbiters();
+    let bat = Bat::reference()?;
     let policy = args.policy.clone().map(PolicySource::File);
     let choice = ArbiterChoice::new(
-        &registry,
+        &bat.arbiters,
         Some(args.arbiter.as_deref().unwrap_or("sen")),
         policy.as_ref(),
     )?;
-    let bank = args.bank.open(args.bank_seed)?;
+    let bank = args.bank.open(&bat.catalog.classes, args.bank_seed)?;
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let reproduction = Reproduction {
         seed: args.seed,
@@ -90,7 +90,7 @@ pub fn run(args: &ReproduceArgs) -> Result<(), Box<dyn Error>> {
     let multi = MultiProgress::new();
     let quiet = args.quiet;
     let mut bars = Vec::new();
-    let partial = reproduction.run(bank, &registry, &choice, &mut |name, episodes| {
+    let partial = reproduction.run(&bat, bank, &choice, &mut |name, episodes| {
         let bar = if quiet {
             ProgressBar::hidden()
         } else {
@@ -119,6 +119,7 @@ pub fn run(args: &ReproduceArgs) -> Result<(), Box<dyn Error>> {
         return Ok(());
     }
     let summary = write_results(
+        &bat,
         &partial,
         &args.out,
         args.training_log.as_deref(),
@@ -162,6 +163,7 @@ pub fn merge(args: &MergeArgs) -> Result<(), Box<dyn Error>> {
     let merged = reproduce::merge(parts)?;
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let summary = write_results(
+        &Bat::reference()?,
         &merged,
         &args.out,
         args.training_log.as_deref(),
@@ -189,6 +191,7 @@ fn shares(shares: &std::collections::BTreeMap<String, f64>) -> String {
 
 /// Write results.json, results.md, figures and traces; return the `--json` summary.
 fn write_results(
+    bat: &Bat,
     partial: &Partial,
     out: &Path,
     training_log: Option<&Path>,
@@ -268,7 +271,7 @@ fn write_results(
         };
         figures::outcome_bars(&figures_dir.join(format!("outcomes-{}", run.name)), &bars)?;
         if run.name == "heat-map" {
-            heat_maps(&figures_dir, r)?;
+            heat_maps(&figures_dir, r, bat)?;
         }
         if run.name == "box-maze" {
             example_episode(&figures_dir, &run.traces, &r.episodes)?;
@@ -317,7 +320,7 @@ fn approach_index(loops: &[String]) -> Option<usize> {
 
 /// Fig. 8: where the approach loop drove, and where the SEN was confident
 /// (|Q_approach − Q_avoid| > 0.5).
-fn heat_maps(dir: &Path, report: &BatteryReport) -> Result<(), Box<dyn Error>> {
+fn heat_maps(dir: &Path, report: &ForagingReport, bat: &Bat) -> Result<(), Box<dyn Error>> {
     let episodes = &report.episodes;
     let approach_loop = approach_index(&report.loops);
     let avoid_loop = report.loops.iter().position(|l| l == "avoid");
@@ -327,7 +330,7 @@ fn heat_maps(dir: &Path, report: &BatteryReport) -> Result<(), Box<dyn Error>> {
     let mut approach = vec![vec![0u32; n]; n];
     let mut confident = vec![vec![0u32; n]; n];
     for e in episodes {
-        for (t, sample) in e.track.iter().enumerate() {
+        for (t, sample) in e.outcome.track.iter().enumerate() {
             let (ix, iy) = (
                 ((sample.pose.x_m() - lo) / cell).floor(),
                 ((sample.pose.y_m() - lo) / cell).floor(),
@@ -340,7 +343,7 @@ fn heat_maps(dir: &Path, report: &BatteryReport) -> Result<(), Box<dyn Error>> {
             if approach_loop.is_some_and(|a| e.selections.get(t) == Some(&(a as u8))) {
                 approach[iy][ix] += 1;
             }
-            let confident_here = e.scores.get(t).zip(approach_loop.zip(avoid_loop)).is_some_and(
+            let confident_here = e.scores_at(t).zip(approach_loop.zip(avoid_loop)).is_some_and(
                 |(q, (ap, av))| matches!((q.get(ap), q.get(av)), (Some(a), Some(b)) if (a - b).abs() > 0.5),
             );
             if confident_here {
@@ -360,8 +363,10 @@ fn heat_maps(dir: &Path, report: &BatteryReport) -> Result<(), Box<dyn Error>> {
             })
             .collect()
     };
-    let plants: Vec<(f64, f64)> = ArenaKind::Box
-        .plants()
+    let world = bat.world_of(&experiments::embedded("heat-map")?)?;
+    let plants: Vec<(f64, f64)> = world
+        .arena
+        .objects
         .iter()
         .map(|p| (p.position.x, p.position.y))
         .collect();
@@ -399,10 +404,14 @@ fn heat_maps(dir: &Path, report: &BatteryReport) -> Result<(), Box<dyn Error>> {
 }
 
 /// Fig. 5: the echoes and Q_ap − Q_av of a successful box-maze episode, from its trace.
-fn example_episode(dir: &Path, traces: &str, episodes: &[EpisodeResult]) -> Result<(), Box<dyn Error>> {
+fn example_episode(
+    dir: &Path,
+    traces: &str,
+    episodes: &[EpisodeResult<ForagingEpisode>],
+) -> Result<(), Box<dyn Error>> {
     let successes: Vec<u64> = episodes
         .iter()
-        .filter(|e| e.outcome.label == Label::Success)
+        .filter(|e| e.outcome.outcome.label == Label::Success)
         .map(|e| e.index)
         .collect();
     let mut current: Option<u64> = None;

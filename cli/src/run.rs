@@ -1,10 +1,10 @@
 //! `brooks run SPEC [--arbiter NAME | --policy FILE]`: a battery of an experiment on all
 //! cores, labelled by the experiment's protocol (docs/reference-model.md §5.8).
 
+use brooks::battery::TraceMode;
 use brooks_bat::experiments::{self, RunLabel};
-use brooks_bat::{assembly, battery, ArbiterChoice, BankSpec, PolicySource};
-use brooks_worlds::battery::{BatteryConfig, TraceMode};
-use brooks_worlds::outcome::Label;
+use brooks_bat::{ArbiterChoice, BankSpec, Bat, PolicySource};
+use brooks_worlds::outcome::{ForagingRates, Label};
 use serde_json::json;
 use std::error::Error;
 use std::path::PathBuf;
@@ -14,7 +14,8 @@ use std::time::Instant;
 pub struct RunArgs {
     /// Experiment spec (e.g. specs/experiments/box-maze.toml).
     spec: PathBuf,
-    /// The arbiter, by registered name: sen, rule, oracle, priority, fixed:LOOP, random.
+    /// The arbiter, by registered name: sen, rule, oracle, priority, fixed:LOOP, random
+    /// (default: the spec's `agent.arbiter`, else rule).
     #[arg(long)]
     arbiter: Option<String>,
     /// Fly the SEN of this policy file (default for `--arbiter sen`: the committed policy).
@@ -43,11 +44,12 @@ pub struct RunArgs {
 pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     let spec = experiments::load(&args.spec)?;
     let spec_text = std::fs::read_to_string(&args.spec).map_err(|e| format!("{}: {e}", args.spec.display()))?;
-    let arbiters = assembly::arbiters();
+    let bat = Bat::reference()?;
     let policy = args.policy.clone().map(PolicySource::File);
-    let choice = ArbiterChoice::new(&arbiters, args.arbiter.as_deref(), policy.as_ref())?;
-    let bank = args.bank.open(args.bank_seed)?;
-    let mut config = BatteryConfig::new(args.episodes.unwrap_or(spec.run.episodes), args.seed);
+    let name = args.arbiter.as_deref().or(spec.agent.arbiter.as_deref());
+    let choice = ArbiterChoice::new(&bat.arbiters, name, policy.as_ref())?;
+    let bank = args.bank.open(&bat.catalog.classes, args.bank_seed)?;
+    let mut config = bat.battery_config(&spec, args.episodes.unwrap_or(spec.run.episodes), args.seed);
     config.label = RunLabel {
         experiment: spec.name.clone(),
         spec: spec_text,
@@ -62,7 +64,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         config.trace = TraceMode::All;
     }
     let started = Instant::now();
-    let report = battery::run(&spec, bank, &arbiters, &choice, &config)?;
+    let report = bat.battery(&spec, bank, &choice, &config)?;
     let seconds = started.elapsed().as_secs_f64();
     if let Some(path) = &args.trace {
         std::fs::write(path, &report.traces).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -81,9 +83,17 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         println!("  {:<22} {:6.1} %", label.name(), 100.0 * rates.of(label));
     }
     println!("  {:<22} {:6.1} %", "collision (all)", 100.0 * rates.collision);
+    let shares: Vec<String> = report
+        .loop_shares()
+        .iter()
+        .map(|(name, v)| format!("{name} {:.1} %", 100.0 * v))
+        .collect();
+    println!("  {:<22} {}", "loops driving", shares.join(", "));
     // By our reading of its notebook, the paper's reported success counts this way
     // (worlds/src/outcome.rs); a trap has no success to relax.
-    let labels = &spec.protocol.labels;
+    let Some(labels) = &spec.protocol.labels else {
+        return Err(format!("{}: the foraging protocol needs `protocol.labels`", spec.origin).into());
+    };
     if labels.trap {
         println!("  {:<22}    n/a   (trap: no success)", "relaxed success");
     } else {
@@ -97,7 +107,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     if args.json {
         println!(
             "{}",
-            json!({ "experiment": spec.name, "episodes": report.episodes.len(), "rates": rates })
+            json!({ "experiment": spec.name, "episodes": report.episodes.len(), "rates": rates, "loop_shares": report.loop_shares().into_iter().collect::<std::collections::BTreeMap<_, _>>() })
         );
     }
     Ok(())

@@ -3,7 +3,7 @@
 //! metrics and the final policy file in DIR.
 
 use brooks_bat::training::{CurriculumEnv, Schedule};
-use brooks_bat::{assembly, BankSpec};
+use brooks_bat::{BankSpec, Bat};
 use brooks_sen::network::{Net, Weights};
 use brooks_sen::policy::{self, PolicyMeta};
 use brooks_sen::train::{Evaluation, Observer, Trainer};
@@ -70,10 +70,11 @@ impl Observer for Progress {
 pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
     let schedule = Schedule::load(&args.spec)?;
     let spec = schedule.spec.clone();
-    let bank = args.bank.open(args.bank_seed)?;
+    let bat = Bat::reference()?;
+    let bank = args.bank.open(&bat.catalog.classes, args.bank_seed)?;
     bank.warm()?;
-    let env = CurriculumEnv::new(&schedule.phases, bank.clone())?;
-    let eval_env = CurriculumEnv::new(&schedule.phases, bank)?;
+    let env = CurriculumEnv::new(&bat, &schedule.phases, bank.clone())?;
+    let eval_env = CurriculumEnv::new(&bat, &schedule.phases, bank)?;
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let checkpoints = args.out.join("checkpoint");
     let initial = Weights::initial(&spec.architecture, brooks::SeedTree::new(args.seed).child("sen"));
@@ -132,7 +133,7 @@ pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
     notes.insert("bank".to_string(), args.bank.to_string());
     let meta = PolicyMeta {
         architecture: spec.architecture.clone(),
-        actions: assembly::loop_names().into_iter().map(|n| n.into_owned()).collect(),
+        actions: schedule.actions(),
         observation: brooks_bat::policy::observation(),
         training_spec: schedule.text,
         seed: args.seed,

@@ -216,8 +216,16 @@ fn synth_refuses_cells_off_the_field_and_banks_that_are_not_there() {
         "--out",
         out,
     ]);
-    usage(&["echo", "synth", "--class", "pole", "--out", out]);
     assert!(!Path::new(out).exists());
+    // A pole without a distance, and a class nobody registered.
+    fails(
+        &["echo", "synth", "--class", "pole", "--out", out],
+        "--distance is required",
+    );
+    fails(
+        &["echo", "synth", "--class", "flowr", "--distance", "1", "--out", out],
+        "unknown object class `flowr`; registered: pole, plant",
+    );
     // A background needs no distance; a negative azimuth is a number, not a flag.
     ok(&[
         "echo",

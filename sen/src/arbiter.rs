@@ -10,6 +10,8 @@ use std::borrow::Cow;
 pub struct Sen {
     weights: Weights,
     actions: Vec<String>,
+    /// Where the weights came from (a policy file), for messages.
+    origin: Option<String>,
     features: Vec<f32>,
     activations: Activations,
     q: Vec<f32>,
@@ -21,6 +23,7 @@ impl Sen {
         Self {
             weights,
             actions,
+            origin: None,
             features: vec![0.0; inputs],
             activations: Activations::default(),
             q: vec![0.0; n],
@@ -33,6 +36,17 @@ impl Sen {
 
     pub fn weights(&self) -> &Weights {
         &self.weights
+    }
+
+    /// The same SEN, naming `origin` (its policy file) in its messages.
+    pub fn named(mut self, origin: impl Into<String>) -> Self {
+        self.origin = Some(origin.into());
+        self
+    }
+
+    /// Its actions: the names of the loops it chooses between, in order.
+    pub fn actions(&self) -> &[String] {
+        &self.actions
     }
 
     /// Q-values of a feature vector.
@@ -75,8 +89,10 @@ impl<P: Features, F> Arbiter<P, F> for Sen {
             Ok(())
         } else {
             Err(format!(
-                "the policy's actions are {:?}, the agent's loops {:?}",
-                self.actions, names
+                "the policy{}'s actions are {:?}, the agent's loops {:?}",
+                self.origin.as_deref().map_or(String::new(), |o| format!(" {o}")),
+                self.actions,
+                names
             ))
         }
     }

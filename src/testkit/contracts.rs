@@ -18,15 +18,17 @@ use thiserror::Error;
 #[error("contract violated: {0}")]
 pub struct ContractViolation(pub String);
 
-/// How hard to look.
+/// How hard to look, and at which step length loops are run.
 #[derive(Clone, Copy, Debug)]
 pub struct ContractConfig {
     pub cases: u32,
+    /// The step length handed to loops, s (the reference bat's 20 ms by default).
+    pub dt_s: f64,
 }
 
 impl Default for ContractConfig {
     fn default() -> Self {
-        Self { cases: 256 }
+        Self { cases: 256, dt_s: 0.02 }
     }
 }
 
@@ -73,21 +75,19 @@ where
         let (mut ra, mut rb) = (SeedTree::new(seed).rng(), SeedTree::new(seed).rng());
         let bounds = a.bounds();
         let mut status = LoopStatus::Inactive;
+        let mut executed = None;
         for (step, (cues, drive)) in sequence.iter().enumerate() {
-            let mut ca = BehaviorContext {
-                step: step as u64,
-                dt_s: 0.02,
-                status,
-                rng: &mut ra,
-            };
+            let mut ca = BehaviorContext::new(step as u64, config.dt_s, status, executed, &mut ra);
             let out_a = a.propose(cues, &mut ca);
-            let mut cb = BehaviorContext {
-                step: step as u64,
-                dt_s: 0.02,
-                status,
-                rng: &mut rb,
-            };
+            let ending_a = ca.ending();
+            let mut cb = BehaviorContext::new(step as u64, config.dt_s, status, executed, &mut rb);
             let out_b = b.propose(cues, &mut cb);
+            if ending_a != cb.ending() {
+                return Err(TestCaseError::fail(format!(
+                    "step {step}: not deterministic: ending {ending_a:?} vs {:?}",
+                    cb.ending()
+                )));
+            }
             if !out_a.is_finite() {
                 return Err(TestCaseError::fail(format!(
                     "step {step}: non-finite command {out_a:?}"
@@ -103,7 +103,11 @@ where
                     "step {step}: not deterministic: {out_a:?} vs {out_b:?}"
                 )));
             }
-            // Exercise the lifecycle identically on both instances.
+            // Exercise the lifecycle identically on both instances; a driving loop's command is
+            // the next step's efference copy.
+            if *drive {
+                executed = Some(out_a);
+            }
             match (status, *drive) {
                 (LoopStatus::Inactive, true) => {
                     a.on_activated();
@@ -122,7 +126,7 @@ where
     })
 }
 
-/// One input for an arbiter check.
+/// One input for an arbiter check: what an agent would hand it at one step.
 #[derive(Clone, Debug)]
 pub struct ArbiterCase<P, F> {
     pub percept: P,
@@ -131,15 +135,55 @@ pub struct ArbiterCase<P, F> {
     pub seed: u64,
 }
 
-fn names(n: usize) -> Vec<Cow<'static, str>> {
-    (0..n).map(|i| Cow::Owned(format!("loop{i}"))).collect()
+/// Inputs for arbiter checks: the loops' names (the user's, so that arbiters that route by
+/// name are exercised on their real paths), the driver before the first step, and a
+/// sequence of steps. The checks feed each step's decision back as the next step's previous
+/// driver and count the steps up from `first_step`, as an agent does, so that hysteresis and
+/// time-dependent rules are exercised.
+#[derive(Clone, Debug)]
+pub struct ArbiterSequence<P, F> {
+    pub loop_names: Vec<String>,
+    pub previous: Option<usize>,
+    pub first_step: u64,
+    pub steps: Vec<ArbiterCase<P, F>>,
 }
 
-/// An arbiter's contract: a selection names an existing loop, a fused command is finite, and
-/// two instances given equal inputs and equal random streams decide alike.
+/// Run `arbiter` over a sequence as an agent would; returns its decisions.
+fn decide_sequence<P, F, A>(
+    arbiter: &mut A,
+    sequence: &ArbiterSequence<P, F>,
+    mut check: impl FnMut(usize, &ArbiterInput<'_, P, F>, &crate::arbiter::Decision, &A) -> Result<(), TestCaseError>,
+) -> Result<Vec<crate::arbiter::Decision>, TestCaseError>
+where
+    A: Arbiter<P, F>,
+{
+    let names: Vec<Cow<'static, str>> = sequence.loop_names.iter().map(|n| Cow::Owned(n.clone())).collect();
+    let mut previous = sequence.previous;
+    let mut decisions = Vec::with_capacity(sequence.steps.len());
+    for (i, case) in sequence.steps.iter().enumerate() {
+        let input = ArbiterInput {
+            step: sequence.first_step + i as u64,
+            percept: &case.percept,
+            cues: &case.cues,
+            proposals: &case.proposals,
+            loop_names: &names,
+            previous,
+            truth: None,
+        };
+        let decision = arbiter.decide(&input, &mut SeedTree::new(case.seed).rng());
+        check(i, &input, &decision, arbiter)?;
+        previous = decision.selected();
+        decisions.push(decision);
+    }
+    Ok(decisions)
+}
+
+/// An arbiter's contract: it accepts the loops it is checked with, a selection names an
+/// existing loop, a fused command is finite, and two instances given equal sequences and
+/// equal random streams decide alike.
 pub fn check_arbiter<P, F, A>(
     make: impl Fn() -> A,
-    cases: impl Strategy<Value = ArbiterCase<P, F>>,
+    sequences: impl Strategy<Value = ArbiterSequence<P, F>>,
     config: ContractConfig,
 ) -> Result<(), ContractViolation>
 where
@@ -147,30 +191,27 @@ where
     F: Debug + Clone,
     A: Arbiter<P, F>,
 {
-    run(config, cases, |case| {
-        let loop_names = names(case.proposals.len());
-        let input = ArbiterInput {
-            step: 0,
-            percept: &case.percept,
-            cues: &case.cues,
-            proposals: &case.proposals,
-            loop_names: &loop_names,
-            previous: None,
-            truth: None,
-        };
+    run(config, sequences, |sequence| {
+        let names: Vec<Cow<'static, str>> = sequence.loop_names.iter().map(|n| Cow::Owned(n.clone())).collect();
         let (mut a, mut b) = (make(), make());
-        let da = a.decide(&input, &mut SeedTree::new(case.seed).rng());
-        let db = b.decide(&input, &mut SeedTree::new(case.seed).rng());
-        match da.choice {
-            Choice::Select(i) if i >= case.proposals.len() => {
-                return Err(TestCaseError::fail(format!(
-                    "selected loop {i} of {}",
-                    case.proposals.len()
-                )))
-            }
-            Choice::Fuse(c) if !c.is_finite() => return Err(TestCaseError::fail(format!("fused {c:?}"))),
-            _ => {}
+        if let Err(reason) = a.accepts(&names) {
+            return Err(TestCaseError::fail(format!(
+                "refuses loops {:?}: {reason}",
+                sequence.loop_names
+            )));
         }
+        a.reset();
+        b.reset();
+        let valid = |i: usize, input: &ArbiterInput<'_, P, F>, d: &crate::arbiter::Decision, _: &A| match d.choice {
+            Choice::Select(k) if k >= input.proposals.len() => Err(TestCaseError::fail(format!(
+                "step {i}: selected loop {k} of {}",
+                input.proposals.len()
+            ))),
+            Choice::Fuse(c) if !c.is_finite() => Err(TestCaseError::fail(format!("step {i}: fused {c:?}"))),
+            _ => Ok(()),
+        };
+        let da = decide_sequence(&mut a, &sequence, valid)?;
+        let db = decide_sequence(&mut b, &sequence, |_, _, _, _| Ok(()))?;
         if da != db {
             return Err(TestCaseError::fail(format!("not deterministic: {da:?} vs {db:?}")));
         }
@@ -182,7 +223,7 @@ where
 /// drives; a lower layer never wins over an active higher one.
 pub fn check_subsumption<P, F, A>(
     make: impl Fn() -> A,
-    cases: impl Strategy<Value = ArbiterCase<P, F>>,
+    sequences: impl Strategy<Value = ArbiterSequence<P, F>>,
     config: ContractConfig,
 ) -> Result<(), ContractViolation>
 where
@@ -190,29 +231,22 @@ where
     F: Debug + Clone,
     A: Arbiter<P, F> + Layered<P, F>,
 {
-    run(config, cases, |case| {
-        let loop_names = names(case.proposals.len());
-        let input = ArbiterInput {
-            step: 0,
-            percept: &case.percept,
-            cues: &case.cues,
-            proposals: &case.proposals,
-            loop_names: &loop_names,
-            previous: None,
-            truth: None,
-        };
+    run(config, sequences, |sequence| {
         let mut arbiter = make();
-        let decision = arbiter.decide(&input, &mut SeedTree::new(case.seed).rng());
-        let top = (0..arbiter.layer_count()).find(|&l| arbiter.layer_active(l, &input));
-        if let Some(layer) = top {
-            let expected = arbiter.layer_loop(layer, &input);
-            if decision.selected() != expected {
-                return Err(TestCaseError::fail(format!(
-                    "layer {layer} is the highest active layer (loop {expected:?}), but the decision was {:?}",
-                    decision.choice
-                )));
+        arbiter.reset();
+        decide_sequence(&mut arbiter, &sequence, |i, input, decision, arbiter| {
+            let top = (0..arbiter.layer_count()).find(|&l| arbiter.layer_active(l, input));
+            if let Some(layer) = top {
+                let expected = arbiter.layer_loop(layer, input);
+                if decision.selected() != expected {
+                    return Err(TestCaseError::fail(format!(
+                        "step {i}: layer {layer} is the highest active layer (loop {expected:?}), but the decision was {:?}",
+                        decision.choice
+                    )));
+                }
             }
-        }
+            Ok(())
+        })?;
         Ok(())
     })
 }

@@ -9,6 +9,7 @@ mod contracts;
 mod strategies;
 
 pub use contracts::{
-    check_arbiter, check_behavior, check_env, check_subsumption, ArbiterCase, ContractConfig, ContractViolation,
+    check_arbiter, check_behavior, check_env, check_subsumption, ArbiterCase, ArbiterSequence, ContractConfig,
+    ContractViolation,
 };
-pub use strategies::{arbiter_cases, binaural_envelope, cue_frame, motor_command, pose};
+pub use strategies::{arbiter_cases, arbiter_sequences, binaural_envelope, cue_frame, motor_command, pose};

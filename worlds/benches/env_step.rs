@@ -2,34 +2,31 @@
 //! echo synthesis, cochlea, cues, both loops, body and checks, with random actions and the
 //! resets the episodes need. The bank is warmed first, so the figure is the steady state.
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use brooks::{BoxedBehavior, Environment, SeedTree, SelectionEnv, Sensor};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
 use brooks_worlds::cochlea::Cochlea;
-use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
-use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoVr;
 use brooks_worlds::experiment::ExperimentSpec;
 use brooks_worlds::synthesis::{EchoSynth, SynthConfig};
 use brooks_worlds::waveform::BinauralWaveform;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use rand::Rng as _;
-use std::path::PathBuf;
-use std::sync::Arc;
 
 fn spec() -> ExperimentSpec {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/foraging.toml");
-    let mut spec = ExperimentSpec::load(&path).expect("foraging spec");
+    let mut spec = common::spec("foraging");
     // The cochlea reads 50 bins = 6250 samples; later samples cannot change the percept.
     spec.synthesis.samples = 6250;
     spec
 }
 
 fn bench(c: &mut Criterion) {
-    let bank = Arc::new(EchoBank::new(Box::new(ProceduralSource::new(
-        ProceduralConfig::default(),
-    ))));
+    let bank = common::bank();
+    println!("hot kernels on {}", brooks::isa::selected());
     let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
-    let world = EchoVr::new(&spec(), bank.clone());
+    let world = common::echo_vr(&spec());
     let mut env = SelectionEnv::new(world, Cochlea::default(), EchoCueExtractor::default(), loops, 0.02).expect("env");
     let mut rng = SeedTree::new(1).rng();
     let mut episode = 0u64;
@@ -60,7 +57,7 @@ fn bench(c: &mut Criterion) {
             ..SynthConfig::default()
         },
     );
-    let world = EchoVr::new(&spec(), synth.bank().clone());
+    let world = common::echo_vr(&spec());
     let objects = world.objects().to_vec();
     let pose = brooks::Pose::from_degrees(5.5, -1.0, 80.0);
     let mut out = BinauralWaveform::zeros();

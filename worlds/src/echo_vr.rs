@@ -8,11 +8,12 @@
 //! (§5.7: a collision, more captures than `max_level`, a test boundary, or more steps since
 //! the last capture than the time limit, which truncates).
 
-use crate::arena::ArenaKind;
-use crate::echo_bank::{BankError, EchoBank, EchoClass};
-use crate::experiment::{Boundary, ExperimentSpec};
+use crate::arena::Arena;
+use crate::classes::ClassRegistry;
+use crate::echo_bank::{BankError, EchoBank};
+use crate::experiment::{Boundary, ExperimentSpec, Target, Task, World};
 use crate::synthesis::{EchoSynth, Object};
-use crate::task::{TargetKind, TaskSpec};
+use crate::task::ContactRole;
 use crate::waveform::BinauralWaveform;
 use brooks::nalgebra::Point2;
 use brooks::pose::wrap_signed;
@@ -24,26 +25,63 @@ use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 use std::sync::Arc;
 
+/// The placed target seen from the bat's pose.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetView {
+    pub target_x_m: f64,
+    pub target_y_m: f64,
+    pub target_distance_m: f64,
+    /// Positive = on the left, degrees.
+    pub target_azimuth_deg: f64,
+}
+
+/// A contact of this step (§5.5): the object touched, and how.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Contact {
+    /// Index in the world's object list.
+    pub object: usize,
+    pub class: String,
+    /// The object's azimuth from the bat, degrees, + = left.
+    pub azimuth_deg: f64,
+    /// The bat's bearing from the object's opening axis, degrees (0 for unoriented objects:
+    /// 0 means "in front of the opening").
+    pub aspect_deg: f64,
+    /// The body's speed over this step, m/s.
+    pub speed_m_s: f64,
+}
+
 /// What a step of EchoVR reports.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EchoInfo {
     /// The pose after the step.
     pub pose: Pose,
     pub event: Event,
-    /// The target (food or trap) seen from `pose`, before any relocation of this step.
-    pub target_x_m: f64,
-    pub target_y_m: f64,
-    pub target_distance_m: f64,
-    /// Positive = on the left, degrees.
-    pub target_azimuth_deg: f64,
+    /// The task's placed target seen from `pose`, before any relocation of this step.
+    #[serde(flatten, default, skip_serializing_if = "Option::is_none")]
+    pub target: Option<TargetView>,
     /// The target's azimuth when the body touched it this step (captured or not).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub contact_azimuth_deg: Option<f64>,
+    /// A contact with a goal this step (its side and speed, for the task's labeller).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contact: Option<Contact>,
     /// Captures so far.
     pub level: u32,
     pub steps_since_capture: u64,
     /// Objects heard in this step's echo.
     pub objects_in_view: usize,
+}
+
+impl EchoInfo {
+    /// The target's distance, m (infinite without a target).
+    pub fn target_distance_m(&self) -> f64 {
+        self.target.map_or(f64::INFINITY, |t| t.target_distance_m)
+    }
+
+    /// The target's azimuth, degrees (NaN without a target).
+    pub fn target_azimuth_deg(&self) -> f64 {
+        self.target.map_or(f64::NAN, |t| t.target_azimuth_deg)
+    }
 }
 
 impl EnvInfo for EchoInfo {
@@ -60,9 +98,10 @@ impl EnvInfo for EchoInfo {
 
 impl GroundTruth for EchoInfo {
     fn truth(&self, key: &str) -> Option<f64> {
+        let t = self.target?;
         match key {
-            "target_distance_m" => Some(self.target_distance_m),
-            "target_azimuth_deg" => Some(self.target_azimuth_deg),
+            "target_distance_m" => Some(t.target_distance_m),
+            "target_azimuth_deg" => Some(t.target_azimuth_deg),
             _ => None,
         }
     }
@@ -82,14 +121,15 @@ struct Streams {
 }
 
 pub struct EchoVr {
-    arena: ArenaKind,
-    task: TaskSpec,
+    arena: Arena,
+    task: Task,
     start: StartSpec,
     boundaries: Vec<Boundary>,
     dt_s: f64,
     body: BodyModel,
     synth: EchoSynth,
-    /// Plants, then the target (last).
+    classes: Arc<ClassRegistry>,
+    /// The arena's objects, then the target (last) when the task places one.
     objects: Vec<Object>,
     pose: Pose,
     level: u32,
@@ -105,21 +145,23 @@ fn world_error(e: BankError) -> EnvError {
 }
 
 impl EchoVr {
-    pub fn new(spec: &ExperimentSpec, bank: Arc<EchoBank>) -> Self {
-        let mut objects = spec.arena.plants();
-        let target_class = match spec.task.target {
-            TargetKind::Food => EchoClass::Pole,
-            TargetKind::Trap => EchoClass::Plant,
-        };
-        objects.push(Object::new(0.0, 0.0, target_class));
+    /// EchoVR for `spec`, whose world (arena, task) was resolved against the bank's classes
+    /// ([`ExperimentSpec::world`]).
+    pub fn new(spec: &ExperimentSpec, world: &World, bank: Arc<EchoBank>) -> Self {
+        let classes = bank.classes().clone();
+        let mut objects = world.arena.objects.clone();
+        if let Some(target) = &world.task.target {
+            objects.push(Object::new(0.0, 0.0, target.class));
+        }
         Self {
-            arena: spec.arena,
-            task: spec.task.clone(),
+            arena: world.arena.clone(),
+            task: world.task.clone(),
             start: spec.run.start,
             boundaries: spec.protocol.boundaries.clone(),
             dt_s: spec.run.dt_s(),
             body: BodyModel::from_spec(&spec.run.body),
             synth: EchoSynth::new(bank, spec.synthesis),
+            classes,
             objects,
             pose: Pose::new(0.0, 0.0, 0.0),
             level: 0,
@@ -138,21 +180,24 @@ impl EchoVr {
         self.pose
     }
 
-    /// Change the task (food areas, levels, limits, rewards) and the start for later resets,
-    /// in the middle of an episode if need be: a training curriculum does so without a
-    /// reset (docs/reference-model.md §6). The current food stays where it is until it is caught.
-    pub fn set_task(&mut self, task: &TaskSpec, start: &StartSpec) {
+    /// Change the task (target, food areas, levels, limits, rewards) and the start for later
+    /// resets, in the middle of an episode if need be: a training curriculum does so without
+    /// a reset (docs/reference-model.md §6). The current target stays where it is until it
+    /// is caught; only its class changes. A curriculum's phases share the arena and place a
+    /// target in every phase or in none.
+    pub fn set_task(&mut self, task: &Task, start: &StartSpec) {
+        let target_class = task.target.as_ref().map(|t| t.class);
+        if let (Some(class), Some(i)) = (target_class, self.target_index()) {
+            self.objects[i].class = class;
+        }
         self.task = task.clone();
         self.start = *start;
-        let target_class = match task.target {
-            TargetKind::Food => EchoClass::Pole,
-            TargetKind::Trap => EchoClass::Plant,
-        };
-        let i = self.target_index();
-        self.objects[i].class = target_class;
     }
     pub fn objects(&self) -> &[Object] {
         &self.objects
+    }
+    pub fn arena(&self) -> &Arena {
+        &self.arena
     }
     pub fn body(&self) -> &BodyModel {
         &self.body
@@ -161,40 +206,43 @@ impl EchoVr {
         &self.synth
     }
 
-    fn target_index(&self) -> usize {
-        self.objects.len() - 1
+    fn target(&self) -> Option<&Target> {
+        self.task.target.as_ref()
+    }
+
+    /// The index of the placed target: the last object, when the task places one.
+    fn target_index(&self) -> Option<usize> {
+        (self.target().is_some() && self.objects.len() > self.arena.objects.len()).then(|| self.objects.len() - 1)
     }
 
     fn place_target(&mut self) {
-        let (x, y) = self
-            .task
+        let (Some(target), Some(i)) = (self.task.target.as_ref(), self.target_index()) else {
+            return;
+        };
+        let (x, y) = target
             .placement
-            .position(self.arena, self.level, &mut self.streams.food);
-        let i = self.target_index();
+            .position(&self.arena, self.level, &mut self.streams.food);
         self.objects[i].position = Point2::new(x, y);
     }
 
-    /// Distance and azimuth (+ left, degrees) of the target from the current pose.
-    fn target_view(&self) -> (f64, f64, f64, f64) {
-        let t = self.objects[self.target_index()];
-        (
-            t.position.x,
-            t.position.y,
-            self.pose.distance_to(&t.position),
-            wrap_signed(self.pose.relative_bearing(&t.position)).to_degrees(),
-        )
+    /// The target seen from the current pose.
+    fn target_view(&self) -> Option<TargetView> {
+        let t = self.objects[self.target_index()?];
+        Some(TargetView {
+            target_x_m: t.position.x,
+            target_y_m: t.position.y,
+            target_distance_m: self.pose.distance_to(&t.position),
+            target_azimuth_deg: wrap_signed(self.pose.relative_bearing(&t.position)).to_degrees(),
+        })
     }
 
-    fn info(&self, event: Event, contact_azimuth_deg: Option<f64>) -> EchoInfo {
-        let (target_x_m, target_y_m, target_distance_m, target_azimuth_deg) = self.target_view();
+    fn info(&self, event: Event, contact_azimuth_deg: Option<f64>, contact: Option<Contact>) -> EchoInfo {
         EchoInfo {
             pose: self.pose,
             event,
-            target_x_m,
-            target_y_m,
-            target_distance_m,
-            target_azimuth_deg,
+            target: self.target_view(),
             contact_azimuth_deg,
+            contact,
             level: self.level,
             steps_since_capture: self.steps_since_capture,
             objects_in_view: self.synth.in_view().len(),
@@ -210,10 +258,14 @@ impl EchoVr {
             .min_by(|a, b| a.1.total_cmp(&b.1))
     }
 
-    fn radius(&self, class: EchoClass) -> f64 {
-        match class {
-            EchoClass::Pole => self.task.capture_radius_m,
-            _ => self.task.collision_radius_m,
+    /// What touching object `i` does.
+    fn role(&self, i: usize) -> ContactRole {
+        match (self.target(), self.target_index()) {
+            (Some(t), Some(target)) if i == target => t.role,
+            _ => {
+                let class = self.objects[i].class;
+                self.task.roles.get(class.index()).copied().unwrap_or_default()
+            }
         }
     }
 }
@@ -237,7 +289,7 @@ impl Environment for EchoVr {
         self.synth
             .artificial_background(&mut tree.child("background").rng(), &mut self.reference)
             .map_err(world_error)?;
-        if self.task.zero_first_observation {
+        if self.task.spec.zero_first_observation {
             self.observation.clear();
             // Otherwise the reset's info would report the previous episode's last view, which
             // depends on which episodes this env ran before (in a battery, on the scheduling).
@@ -248,7 +300,7 @@ impl Environment for EchoVr {
                 .map_err(world_error)?;
         }
         self.state = State::Running;
-        let info = self.info(Event::Nothing, None);
+        let info = self.info(Event::Nothing, None, None);
         Ok((&self.observation, info))
     }
 
@@ -262,37 +314,55 @@ impl Environment for EchoVr {
             return Err(EnvError::InvalidAction(format!("{action:?}")));
         }
         // 1–2. Move.
+        let before = self.pose;
         self.pose = self.body.apply(self.pose, *action, self.dt_s);
         self.steps_since_capture += 1;
         // 3. Contact with the single nearest object.
-        let target = self.target_index();
-        let (mut event, mut reward, mut terminated, mut captured, mut contact) =
-            (Event::Nothing, 0.0, false, false, None);
-        if let Some((i, d)) = self.nearest().filter(|(i, d)| *d < self.radius(self.objects[*i].class)) {
-            if i == target && self.task.target == TargetKind::Food {
-                let az = self.target_view().3;
-                contact = Some(az);
-                if az.abs() <= self.task.capture_cone_deg {
-                    captured = true;
-                    reward = self.task.food_reward;
-                    event = Event::Capture { object: i };
+        let (mut event, mut reward, mut terminated, mut captured) = (Event::Nothing, 0.0, false, false);
+        let (mut contact_azimuth, mut contact) = (None, None);
+        let touched = self
+            .nearest()
+            .filter(|(i, d)| *d < self.classes.class(self.objects[*i].class).contact_radius_m);
+        if let Some((i, _)) = touched {
+            let object = self.objects[i];
+            let azimuth_deg = wrap_signed(self.pose.relative_bearing(&object.position)).to_degrees();
+            match self.role(i) {
+                ContactRole::Food => {
+                    contact_azimuth = Some(azimuth_deg);
+                    if azimuth_deg.abs() <= self.task.spec.capture_cone_deg {
+                        captured = true;
+                        reward = self.task.spec.food_reward;
+                        event = Event::Capture { object: i };
+                    }
+                    if self.task.spec.end_on_contact {
+                        terminated = true;
+                        event = Event::Capture { object: i };
+                    }
                 }
-                if self.task.end_on_contact {
+                ContactRole::Obstacle => {
+                    reward = self.task.spec.collision_reward;
                     terminated = true;
-                    event = Event::Capture { object: i };
+                    event = Event::Collision { object: i };
                 }
-            } else {
-                let _ = d;
-                reward = self.task.collision_reward;
-                terminated = true;
-                event = Event::Collision { object: i };
+                ContactRole::Goal => {
+                    reward = self.task.spec.goal_reward;
+                    terminated = true;
+                    event = Event::Contact { object: i };
+                    contact = Some(Contact {
+                        object: i,
+                        class: self.classes.class(object.class).name.clone(),
+                        azimuth_deg,
+                        aspect_deg: object.aspect_deg(&self.pose.position),
+                        speed_m_s: self.pose.distance_to(&before.position) / self.dt_s,
+                    });
+                }
             }
         }
         // 4. The echo at the new pose, with the food where it was.
         self.synth
             .synthesize(&self.pose, &self.objects, &mut self.streams.echo, &mut self.observation)
             .map_err(world_error)?;
-        let mut info = self.info(event.clone(), contact);
+        let mut info = self.info(event.clone(), contact_azimuth, contact);
         // 5. Capture bookkeeping.
         if captured {
             self.level += 1;
@@ -303,14 +373,14 @@ impl Environment for EchoVr {
         // 6. Termination.
         let mut truncated = false;
         if !terminated {
-            if self.level > self.task.max_level {
+            if self.level > self.task.spec.max_level {
                 terminated = true;
             } else if let Some(b) = self.boundaries.iter().find(|b| b.crossed(&self.pose)) {
                 terminated = true;
                 info.event = Event::Boundary {
                     name: Cow::Owned(b.name.clone()),
                 };
-            } else if self.steps_since_capture > self.task.time_limit_steps {
+            } else if self.steps_since_capture > self.task.spec.time_limit_steps {
                 truncated = true;
                 info.event = Event::TimeLimit;
             }

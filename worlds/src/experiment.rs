@@ -1,14 +1,19 @@
-//! Experiments as data (`specs/experiments/*.toml`): arena, task, run, test protocol,
-//! synthesis settings. Read with serde, unknown keys refused, values validated on load.
+//! Experiments as data (`specs/experiments/*.toml`): the agent by names, the arena, the task,
+//! the run, the test protocol and the synthesis settings. Read with serde, unknown keys
+//! refused, values validated on load; names (classes, the arena) are resolved against a
+//! [`Catalog`] when the world is built ([`ExperimentSpec::world`]).
 
-use crate::arena::ArenaKind;
+use crate::arena::{Arena, ArenaRef, ArenaRegistry};
+use crate::classes::{ClassId, ClassRegistry};
 use crate::outcome::{LabelRules, Rates};
 use crate::synthesis::SynthConfig;
-use crate::task::TaskSpec;
-use brooks::spec::{RunSpec, Validate, Validator};
+use crate::task::{ContactRole, Placement, TaskSpec};
+use brooks::spec::{AgentSpec, Problem, RunSpec, SpecError, Validate, Validator};
 use brooks::Pose;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// A test boundary: the episode ends when ALL of its conditions hold at the new pose.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -60,7 +65,20 @@ impl Boundary {
 pub struct Protocol {
     #[serde(default)]
     pub boundaries: Vec<Boundary>,
-    pub labels: LabelRules,
+    /// The labeller of the episodes, by registered name (the reference protocols' is
+    /// `foraging`, [`crate::outcome`]).
+    #[serde(default = "foraging")]
+    pub labeller: String,
+    /// The outcome labels the task declares (the columns of its rate tables); the foraging
+    /// protocol's six when not given.
+    #[serde(default)]
+    pub outcomes: Vec<String>,
+    /// The foraging protocol's thresholds (§5.8).
+    #[serde(default)]
+    pub labels: Option<LabelRules>,
+    /// Parameters of another labeller, as it reads them.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub params: toml::Table,
     /// Episodes that end at the time limit are discarded and re-drawn (the Monte Carlo
     /// protocol keeps 3000 episodes that did not time out).
     #[serde(default)]
@@ -116,13 +134,37 @@ impl Validate for PaperFigures {
     }
 }
 
+fn foraging() -> String {
+    "foraging".into()
+}
+
+impl Protocol {
+    /// The outcome labels of the protocol: the declared ones, or the foraging protocol's.
+    pub fn outcome_labels(&self) -> Vec<String> {
+        if self.outcomes.is_empty() && self.labeller == "foraging" {
+            crate::outcome::Label::ALL
+                .iter()
+                .map(|l| l.name().to_string())
+                .collect()
+        } else {
+            self.outcomes.clone()
+        }
+    }
+
+    /// Whether the protocol discards episodes (and so needs more attempts than episodes).
+    pub fn discards(&self) -> bool {
+        self.redraw_timeouts || self.successes_only
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExperimentSpec {
     pub name: String,
     #[serde(default)]
     pub description: String,
-    pub arena: ArenaKind,
+    pub agent: AgentSpec,
+    pub arena: ArenaRef,
     pub task: TaskSpec,
     pub run: RunSpec,
     pub protocol: Protocol,
@@ -131,15 +173,32 @@ pub struct ExperimentSpec {
     /// The paper's figures for this experiment, when it reports any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub paper: Option<PaperFigures>,
+    /// The folder the spec was read from (its arena and coordinate files are relative to it).
+    #[serde(skip)]
+    pub dir: Option<PathBuf>,
+    /// Where the spec came from, for messages (a file, or an embedded name).
+    #[serde(skip)]
+    pub origin: String,
 }
 
 impl Validate for ExperimentSpec {
     fn validate(&self, v: &mut Validator) {
         v.require("name", !self.name.trim().is_empty(), || "must not be empty".into());
+        v.nested("agent", |v| self.agent.validate(v));
         v.nested("task", |v| self.task.validate(v));
         v.nested("run", |v| self.run.validate(v));
         v.nested("protocol", |v| {
-            v.nested("labels", |v| self.protocol.labels.validate(v));
+            let protocol = &self.protocol;
+            v.require("labeller", !protocol.labeller.trim().is_empty(), || {
+                "must name a labeller".into()
+            });
+            if protocol.labeller == "foraging" {
+                self.validate_foraging(v);
+            } else {
+                v.require("outcomes", !protocol.outcomes.is_empty(), || {
+                    format!("the `{}` labeller's outcome labels must be declared", protocol.labeller)
+                });
+            }
             for (i, b) in self.protocol.boundaries.iter().enumerate() {
                 let conditions = b.conditions();
                 v.require(
@@ -153,19 +212,6 @@ impl Validate for ExperimentSpec {
                     || "conditions must be finite".into(),
                 );
             }
-            v.require(
-                "labels.trap",
-                self.protocol.labels.trap == (self.task.target == crate::task::TargetKind::Trap),
-                || "must be true exactly when task.target is \"trap\"".into(),
-            );
-            // Relaxed success is "the environment rewarded the contact" (outcome.rs): its cone
-            // is the task's capture cone, or the count means something else.
-            let (relaxed, capture) = (self.protocol.labels.relaxed_cone_deg, self.task.capture_cone_deg);
-            v.require(
-                "labels.relaxed_cone_deg",
-                self.protocol.labels.trap || relaxed == capture,
-                || format!("must equal task.capture_cone_deg ({capture}), the cone within which the environment rewards a contact; got {relaxed}"),
-            );
         });
         if let Some(paper) = &self.paper {
             v.nested("paper", |v| paper.validate(v));
@@ -188,11 +234,136 @@ impl Validate for ExperimentSpec {
 }
 
 impl ExperimentSpec {
-    pub fn load(path: &std::path::Path) -> Result<Self, brooks::spec::SpecError> {
-        brooks::spec::load(path)
+    /// The foraging protocol's checks: its thresholds, a placed target, and the relaxed cone
+    /// as the task's capture cone.
+    fn validate_foraging(&self, v: &mut Validator) {
+        let Some(labels) = &self.protocol.labels else {
+            v.require("labels", false, || {
+                "the foraging protocol needs its thresholds (`labels`)".into()
+            });
+            return;
+        };
+        v.nested("labels", |v| labels.validate(v));
+        let role = self.task.target_role();
+        v.require("labels", role.is_some(), || {
+            "the foraging protocol labels episodes by their target: the task must place one".into()
+        });
+        v.require(
+            "labels.trap",
+            labels.trap == (role == Some(ContactRole::Obstacle)),
+            || "must be true exactly when the task's target is an obstacle (a trap)".into(),
+        );
+        // Relaxed success is "the environment rewarded the contact" (outcome.rs): its cone is
+        // the task's capture cone, or the count means something else.
+        let (relaxed, capture) = (labels.relaxed_cone_deg, self.task.capture_cone_deg);
+        v.require("labels.relaxed_cone_deg", labels.trap || relaxed == capture, || {
+            format!("must equal task.capture_cone_deg ({capture}), the cone within which the environment rewards a contact; got {relaxed}")
+        });
     }
 
-    pub fn parse(text: &str, origin: &str) -> Result<Self, brooks::spec::SpecError> {
-        brooks::spec::parse(text, origin)
+    /// Read, parse and validate a spec file; its arena files are read relative to it.
+    pub fn load(path: &Path) -> Result<Self, SpecError> {
+        let mut spec: Self = brooks::spec::load(path)?;
+        spec.dir = path.parent().map(Path::to_path_buf);
+        spec.origin = path.display().to_string();
+        Ok(spec)
     }
+
+    /// Parse and validate a spec's text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, SpecError> {
+        let mut spec: Self = brooks::spec::parse(text, origin)?;
+        spec.origin = origin.to_string();
+        Ok(spec)
+    }
+
+    /// The world this experiment describes, its names resolved against `catalog`: the
+    /// arena's objects, the task's target and the contact roles of every class.
+    pub fn world(&self, catalog: &Catalog) -> Result<World, SpecError> {
+        let arena = self
+            .arena
+            .build(&catalog.arenas, &catalog.classes, self.dir.as_deref(), &self.origin)?;
+        let task = Task::resolve(&self.task, &catalog.classes, &self.origin)?;
+        Ok(World { arena, task })
+    }
+}
+
+/// What a world knows by name: object classes and arenas. `brooks-bat` fills one with the
+/// reference model's pole, plant, box and donut; a user's crate adds its own.
+#[derive(Clone, Debug, Default)]
+pub struct Catalog {
+    pub classes: Arc<ClassRegistry>,
+    pub arenas: ArenaRegistry,
+}
+
+/// A task's target, its class resolved.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Target {
+    pub class: ClassId,
+    pub role: ContactRole,
+    pub placement: Placement,
+}
+
+/// A task with its classes resolved.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Task {
+    pub spec: TaskSpec,
+    pub target: Option<Target>,
+    /// The contact role of each class, by class index (obstacle unless the task says).
+    pub roles: Vec<ContactRole>,
+}
+
+impl Task {
+    /// Resolve `spec`'s class names; errors name `origin` and the key.
+    pub fn resolve(spec: &TaskSpec, classes: &ClassRegistry, origin: &str) -> Result<Self, SpecError> {
+        let mut problems = Vec::new();
+        let mut class = |key: String, name: &str| match classes.resolve(name) {
+            Ok(id) if id != ClassId::BACKGROUND => Some(id),
+            Ok(_) => {
+                problems.push(Problem {
+                    key,
+                    reason: "the background is not an object".into(),
+                });
+                None
+            }
+            Err(e) => {
+                problems.push(Problem {
+                    key,
+                    reason: e.to_string(),
+                });
+                None
+            }
+        };
+        let target = spec.target.as_ref().and_then(|t| {
+            class("task.target.class".into(), &t.class).map(|id| Target {
+                class: id,
+                role: t.role,
+                placement: t.placement.clone(),
+            })
+        });
+        let mut roles = vec![ContactRole::Obstacle; classes.len()];
+        for (name, role) in &spec.contacts {
+            if let Some(id) = class(format!("task.contacts.{name}"), name) {
+                roles[id.index()] = *role;
+            }
+        }
+        if problems.is_empty() {
+            Ok(Self {
+                spec: spec.clone(),
+                target,
+                roles,
+            })
+        } else {
+            Err(SpecError::Invalid {
+                file: origin.to_string(),
+                problems,
+            })
+        }
+    }
+}
+
+/// An experiment's world before it runs: the arena and the resolved task.
+#[derive(Clone, Debug, PartialEq)]
+pub struct World {
+    pub arena: Arena,
+    pub task: Task,
 }

@@ -5,15 +5,18 @@
 //!   measured, the authors' folder layout), cached lazily;
 //! - [`synthesis`]: the echo of one call at a pose (§1.3–§1.5);
 //! - [`filters`], [`gammatone`], [`cochlea`]: the cochlear model (§2), a `Sensor`;
-//! - [`arena`], [`task`], [`experiment`]: mazes, food areas and levels, experiment specs (§5);
+//! - [`classes`]: object classes by name (the reference pole and plant in
+//!   [`classes::reference`]);
+//! - [`arena`], [`task`], [`experiment`]: arenas as data, targets, contacts, levels and
+//!   experiment specs (§5);
 //! - [`echo_vr`]: the world as a Gymnasium-shaped environment (§5.5–§5.7);
-//! - [`outcome`]: the labels of the test protocols (§5.8);
+//! - [`outcome`]: the labels of the test protocols and their labeller (§5.8);
 //! - [`waveform`], [`npy`]: the recording and its file format;
 //!
 //! and [`toy`]: a geometric echo world with no acoustics, for fast framework tests.
 
 pub mod arena;
-pub mod battery;
+pub mod classes;
 pub mod cochlea;
 pub mod compress;
 pub mod echo_bank;

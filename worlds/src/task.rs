@@ -1,12 +1,13 @@
-//! Food (or trap) placement and the level structure of the task (docs/reference-model.md §5.3–§5.4).
+//! The task of an experiment (docs/reference-model.md §5.3–§5.5, §5.7): what touching each
+//! class of object does, the target the task places and moves, levels, limits and rewards.
 
-use crate::arena::ArenaKind;
+use crate::arena::Arena;
 use brooks::spec::{Validate, Validator};
 use brooks::Rng;
-use rand::Rng as _;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
-/// A food area: the polar-angle window (strict, degrees) a food's position must fall in.
+/// A food area: the polar-angle window (strict, degrees) a target's position must fall in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum FoodArea {
     /// (0°, 30°): the east tunnel, above the x axis.
@@ -38,32 +39,51 @@ impl FoodArea {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Placement {
-    /// Area `areas[level mod len]`, uniform over the arena's food strips inside that area.
+    /// Area `areas[level mod len]`, uniform over the arena's food regions inside that area.
     Areas(Vec<FoodArea>),
     /// Always here (the heat-map protocol: food at (6, 1)).
     Fixed([f64; 2]),
 }
 
-/// Is the target food or a trap (a plant where the food would be, presets 2 and −2)?
+/// What touching an object does (§5.5: the single nearest object within its class's contact
+/// radius is the one touched).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum TargetKind {
+pub enum ContactRole {
+    /// A collision: `collision_reward`, and the episode ends.
     #[default]
+    Obstacle,
+    /// Food: a capture within the capture cone (`food_reward`, a level, the placed target
+    /// moves on), and the episode ends on any contact when `end_on_contact`.
     Food,
-    Trap,
+    /// A goal (a flower to dock at): the episode ends, paying `goal_reward`; the step's info
+    /// describes the contact (side, speed) for the task's labeller to judge.
+    Goal,
+}
+
+/// The target the task places: its class and what touching it does. A trap is a plant
+/// placed where the food would be (presets 2 and −2): `{ class = "plant", role = "obstacle" }`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSpec {
+    pub class: String,
+    pub role: ContactRole,
+    pub placement: Placement,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TaskSpec {
-    pub target: TargetKind,
-    pub placement: Placement,
+    /// The object the task places and moves (none when the arena holds all the task needs).
+    #[serde(default)]
+    pub target: Option<TargetSpec>,
+    /// What touching each class of the arena does; classes not listed are obstacles.
+    #[serde(default)]
+    pub contacts: BTreeMap<String, ContactRole>,
     /// Captures allowed before the episode ends: the episode ends when level > max_level.
     pub max_level: u32,
     /// Steps allowed since the last capture (`act.steps > time_limit` ends the episode).
     pub time_limit_steps: u64,
-    pub capture_radius_m: f64,
-    pub collision_radius_m: f64,
     /// A food contact captures only within this |azimuth| (80° in training).
     pub capture_cone_deg: f64,
     /// End the episode at any food contact, captured or not (the test protocol).
@@ -71,6 +91,8 @@ pub struct TaskSpec {
     pub end_on_contact: bool,
     pub food_reward: f64,
     pub collision_reward: f64,
+    #[serde(default)]
+    pub goal_reward: f64,
     /// The first observation of an episode is all zeros (the code clears the echo buffer at
     /// reset and does not recompute it; docs/reference-model.md §5.7).
     #[serde(default = "yes")]
@@ -81,59 +103,42 @@ fn yes() -> bool {
     true
 }
 
+impl TaskSpec {
+    /// The target's role, if the task places one.
+    pub fn target_role(&self) -> Option<ContactRole> {
+        self.target.as_ref().map(|t| t.role)
+    }
+}
+
 impl Validate for TaskSpec {
     fn validate(&self, v: &mut Validator) {
-        if let Placement::Areas(areas) = &self.placement {
-            v.require("placement.areas", !areas.is_empty(), || {
-                "needs at least one area".into()
-            });
-        }
-        if let Placement::Fixed([x, y]) = &self.placement {
-            v.require("placement.fixed", x.is_finite() && y.is_finite(), || {
-                "must be finite".into()
+        if let Some(target) = &self.target {
+            v.nested("target", |v| {
+                v.require("class", !target.class.trim().is_empty(), || "must name a class".into());
+                match &target.placement {
+                    Placement::Areas(areas) => v.require("placement.areas", !areas.is_empty(), || {
+                        "needs at least one area".into()
+                    }),
+                    Placement::Fixed([x, y]) => v.require("placement.fixed", x.is_finite() && y.is_finite(), || {
+                        "must be finite".into()
+                    }),
+                }
             });
         }
         v.require("time_limit_steps", self.time_limit_steps > 0, || {
             "must be at least 1".into()
         });
-        v.within("capture_radius_m", self.capture_radius_m, 1e-3, 10.0);
-        v.within("collision_radius_m", self.collision_radius_m, 1e-3, 10.0);
         v.within("capture_cone_deg", self.capture_cone_deg, 0.0, 180.0);
         v.within("food_reward", self.food_reward, -1e6, 1e6);
         v.within("collision_reward", self.collision_reward, -1e6, 1e6);
-    }
-}
-
-/// Strips of candidate food positions per arena (code S `get_food_list`), with the code's
-/// candidate counts as weights. Box: north y∈(5,6), south y∈(−6,−5) (x∈(−6,6), 520 each); east
-/// x∈(5,6), west x∈(−6,−5) (y∈(−6,6), 400 each). Donut: r∈(6,7), θ∈(−180°,180°).
-fn draw_candidate(arena: ArenaKind, rng: &mut Rng) -> (f64, f64) {
-    match arena {
-        ArenaKind::Box => {
-            let pick = rng.gen_range(0..1840);
-            let u = |rng: &mut Rng, a: f64, b: f64| rng.gen_range(a..b);
-            if pick < 520 {
-                (u(rng, -6.0, 6.0), u(rng, 5.0, 6.0))
-            } else if pick < 1040 {
-                (u(rng, -6.0, 6.0), u(rng, -6.0, -5.0))
-            } else if pick < 1440 {
-                (u(rng, 5.0, 6.0), u(rng, -6.0, 6.0))
-            } else {
-                (u(rng, -6.0, -5.0), u(rng, -6.0, 6.0))
-            }
-        }
-        ArenaKind::Donut => {
-            let r = rng.gen_range(6.0..7.0);
-            let theta = rng.gen_range(-180.0f64..180.0).to_radians();
-            (r * theta.cos(), r * theta.sin())
-        }
+        v.within("goal_reward", self.goal_reward, -1e6, 1e6);
     }
 }
 
 impl Placement {
     /// The target position for `level`. Continuous uniform sampling inside the area (the
     /// code's finite candidate list is an implementation detail; docs/reference-model.md Q14).
-    pub fn position(&self, arena: ArenaKind, level: u32, rng: &mut Rng) -> (f64, f64) {
+    pub fn position(&self, arena: &Arena, level: u32, rng: &mut Rng) -> (f64, f64) {
         match self {
             Placement::Fixed([x, y]) => (*x, *y),
             Placement::Areas(areas) => {
@@ -141,10 +146,13 @@ impl Placement {
                     return (0.0, 0.0);
                 };
                 let (lo, hi) = area.window_deg();
-                // Rejection from the strips; every window meets a strip, and the loop is
-                // bounded so that an impossible window cannot hang a run.
+                // Rejection from the arena's regions; every window meets a region of the
+                // reference arenas, and the loop is bounded so that an impossible window
+                // cannot hang a run.
                 for _ in 0..100_000 {
-                    let (x, y) = draw_candidate(arena, rng);
+                    let Some((x, y)) = arena.draw_food_candidate(rng) else {
+                        break;
+                    };
                     let angle = y.atan2(x).to_degrees();
                     if angle > lo && angle < hi {
                         return (x, y);
@@ -153,37 +161,6 @@ impl Placement {
                 let mid = (0.5 * (lo + hi)).to_radians();
                 (5.5 * mid.cos(), 5.5 * mid.sin())
             }
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use brooks::SeedTree;
-
-    #[test]
-    fn areas_lie_in_their_tunnels() {
-        let mut rng = SeedTree::new(1).rng();
-        let p = Placement::Areas(vec![FoodArea::I, FoodArea::II, FoodArea::III, FoodArea::IV]);
-        for level in 0..400 {
-            let (x, y) = p.position(ArenaKind::Box, level, &mut rng);
-            match level % 4 {
-                0 => assert!((5.0..6.0).contains(&x) && y > 0.0 && y < x * 30f64.to_radians().tan()),
-                1 => assert!((5.0..6.0).contains(&y) && x < 0.0 && -x < y * 30f64.to_radians().tan()),
-                2 => assert!((-6.0..-5.0).contains(&x) && y < 0.0),
-                _ => assert!((-6.0..-5.0).contains(&y) && x > 0.0),
-            }
-        }
-        let t = Placement::Areas(vec![FoodArea::Tutorial]);
-        for _ in 0..100 {
-            let (x, y) = t.position(ArenaKind::Box, 0, &mut rng);
-            assert!((5.0..6.0).contains(&x) && y > 0.0 && y < 0.53);
-        }
-        for _ in 0..100 {
-            let (x, y) = p.position(ArenaKind::Donut, 0, &mut rng);
-            let r = x.hypot(y);
-            assert!((6.0..7.0).contains(&r) && y > 0.0 && y.atan2(x) < 30f64.to_radians());
         }
     }
 }

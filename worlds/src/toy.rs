@@ -64,6 +64,9 @@ impl Validate for ToySpec {
 }
 
 impl ToySpec {
+    /// Seconds per step: the bat's 50 Hz call rate.
+    pub const STEP_S: f64 = 0.02;
+
     /// A straight corridor of plants along y = ±1.5 m with food 6 m ahead: the demo task.
     pub fn corridor() -> Self {
         let mut plants = Vec::new();
@@ -231,7 +234,7 @@ impl Environment for ToyWorld {
         if !action.is_finite() {
             return Err(EnvError::InvalidAction(format!("{action:?}")));
         }
-        self.pose = self.body.apply(self.pose, *action, 0.02);
+        self.pose = self.body.apply(self.pose, *action, ToySpec::STEP_S);
         self.steps += 1;
         let nearest_plant = self
             .spec

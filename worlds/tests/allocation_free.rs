@@ -1,18 +1,15 @@
 //! The training environment's step allocates nothing once it is warm (issue: "allocation-free
 //! per step"): a counting global allocator watches this thread through steps and resets.
 
+mod common;
+
 use brooks::{BoxedBehavior, Environment, SeedTree, SelectionEnv};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
 use brooks_worlds::cochlea::Cochlea;
-use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
-use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoVr;
-use brooks_worlds::experiment::ExperimentSpec;
 use rand::Rng as _;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::path::PathBuf;
-use std::sync::Arc;
 
 /// The system allocator, counting the allocations of threads that asked to be watched.
 struct Counting;
@@ -49,15 +46,11 @@ static ALLOCATOR: Counting = Counting;
 
 #[test]
 fn a_warm_training_env_step_allocates_nothing() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/foraging.toml");
-    let spec = ExperimentSpec::load(&path).unwrap();
-    let bank = Arc::new(EchoBank::new(Box::new(ProceduralSource::new(
-        ProceduralConfig::default(),
-    ))));
+    let spec = common::spec("foraging");
     // Every cell rendered first: the lazy bank allocates a cell the first time it is heard.
-    bank.warm().unwrap();
+    common::bank().warm().unwrap();
     let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
-    let world = EchoVr::new(&spec, bank);
+    let world = common::echo_vr(&spec);
     let mut env = SelectionEnv::new(world, Cochlea::default(), EchoCueExtractor::default(), loops, 0.02).unwrap();
     let mut rng = SeedTree::new(4).rng();
     let mut episode = 0u64;

@@ -6,10 +6,11 @@
 //!
 //! Skips, with a message, where the measured echoes are absent.
 
+use brooks_worlds::classes::{ClassId, ClassRegistry};
 use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_bank::measured::MeasuredSource;
 use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
-use brooks_worlds::echo_bank::{CellId, EchoClass, EchoSource};
+use brooks_worlds::echo_bank::{CellId, EchoSource};
 use brooks_worlds::npy::{self, Matrix};
 use std::path::PathBuf;
 
@@ -98,16 +99,28 @@ fn left(m: &brooks_worlds::echo_bank::CellRecordings) -> Matrix {
     m.left.clone()
 }
 
-fn synthetic(source: &ProceduralSource, class: EchoClass, distance_m: f64) -> Matrix {
-    left(
-        &source
-            .recordings(CellId {
-                class,
-                distance_m,
-                azimuth_deg: 0,
-            })
-            .unwrap(),
-    )
+mod common;
+
+/// The recordings of a cell, its class looked up in `classes`.
+fn recordings(
+    source: &dyn EchoSource,
+    classes: &ClassRegistry,
+    cell: CellId,
+) -> brooks_worlds::echo_bank::CellRecordings {
+    source.recordings(classes.class(cell.class), cell).unwrap()
+}
+
+fn cell(class: ClassId, distance_m: f64) -> CellId {
+    CellId {
+        class,
+        distance_m,
+        azimuth_deg: 0,
+        aspect_deg: 0,
+    }
+}
+
+fn synthetic(source: &ProceduralSource, classes: &ClassRegistry, class: ClassId, distance_m: f64) -> Matrix {
+    left(&recordings(source, classes, cell(class, distance_m)))
 }
 
 #[test]
@@ -117,8 +130,9 @@ fn the_procedural_bank_matches_the_measured_echoes() {
         repeats: 25,
         ..ProceduralConfig::default()
     });
+    let classes = common::catalog().classes;
     let mut cochlea = Cochlea::default();
-    let background = left(&source.recordings(CellId::background(0)).unwrap());
+    let background = left(&recordings(&source, &classes, CellId::background(0)));
     let emission_amplitude = amplitude(&background);
     let emission = figures(&background, None, &mut cochlea).envelope;
     println!(
@@ -126,15 +140,15 @@ fn the_procedural_bank_matches_the_measured_echoes() {
         "", "onset sample", "peak", "spread", "noise sd", "onset bin", "peak env", "env rms"
     );
     for (file, class, distance) in [
-        ("pole-0.5m.npy", EchoClass::Pole, 0.5),
-        ("pole-1m.npy", EchoClass::Pole, 1.0),
-        ("planter-0.5m.npy", EchoClass::Plant, 0.5),
-        ("planter-1m.npy", EchoClass::Plant, 1.0),
+        ("pole-0.5m.npy", common::POLE, 0.5),
+        ("pole-1m.npy", common::POLE, 1.0),
+        ("planter-0.5m.npy", common::PLANT, 0.5),
+        ("planter-1m.npy", common::PLANT, 1.0),
     ] {
         let real = npy::read(&dir.join(file)).unwrap();
         let fr = figures(&real, Some(&emission_amplitude), &mut cochlea);
         let fs = figures(
-            &synthetic(&source, class, distance),
+            &synthetic(&source, &classes, class, distance),
             Some(&emission_amplitude),
             &mut cochlea,
         );
@@ -193,10 +207,11 @@ fn the_procedural_bank_holds_at_distances_it_was_not_fitted_on() {
         repeats: 25,
         ..ProceduralConfig::default()
     });
-    let measured = MeasuredSource::open(&dir).unwrap();
+    let classes = common::catalog().classes;
+    let measured = MeasuredSource::open(&dir, &classes).unwrap();
     let mut cochlea = Cochlea::default();
     let emission = figures(
-        &left(&procedural.recordings(CellId::background(0)).unwrap()),
+        &left(&recordings(&procedural, &classes, CellId::background(0))),
         None,
         &mut cochlea,
     )
@@ -205,21 +220,18 @@ fn the_procedural_bank_holds_at_distances_it_was_not_fitted_on() {
         "{:<8} {:>6} {:>22} {:>22}",
         "class", "r (m)", "onset bin meas/proc", "peak env meas/proc"
     );
-    for class in [EchoClass::Pole, EchoClass::Plant] {
+    for class in [common::POLE, common::PLANT] {
+        let name = &classes.class(class).name;
         for distance in [0.75, 1.25, 1.5, 2.0, 2.5] {
-            let cell = CellId {
-                class,
-                distance_m: distance,
-                azimuth_deg: 0,
-            };
-            let em = figures(&left(&measured.recordings(cell).unwrap()), None, &mut cochlea).envelope;
-            let ep = figures(&left(&procedural.recordings(cell).unwrap()), None, &mut cochlea).envelope;
+            let cell = cell(class, distance);
+            let em = figures(&left(&recordings(&measured, &classes, cell)), None, &mut cochlea).envelope;
+            let ep = figures(&left(&recordings(&procedural, &classes, cell)), None, &mut cochlea).envelope;
             let (bm, bp) = (onset_bin(&em, &emission), onset_bin(&ep, &emission));
             let from = bm.unwrap_or(4);
             let peak = |e: &[f64]| e[from..].iter().cloned().fold(0.0, f64::max);
             println!(
                 "{:<8} {distance:>6} {:>10?} /{:>9?} {:>10.2} /{:>9.2}",
-                class.to_string(),
+                name,
                 bm,
                 bp,
                 peak(&em),
@@ -228,11 +240,11 @@ fn the_procedural_bank_holds_at_distances_it_was_not_fitted_on() {
             // Where both banks put the echo above the onset level, they must agree within a
             // bin; near the level (one above, one below) only the peak check applies.
             if let (Some(a), Some(b)) = (bm, bp) {
-                assert!(a.abs_diff(b) <= 1, "{class} at {distance}: onset bin {a} vs {b}");
+                assert!(a.abs_diff(b) <= 1, "{name} at {distance}: onset bin {a} vs {b}");
             }
             assert!(
                 (peak(&ep) / peak(&em) - 1.0).abs() < 0.3,
-                "{class} at {distance}: envelope peak"
+                "{name} at {distance}: envelope peak"
             );
         }
     }

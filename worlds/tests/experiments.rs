@@ -1,30 +1,17 @@
 //! The experiment specs of `specs/experiments` load, and a short battery of the box maze runs
 //! end to end with the bat's loops, deterministically and whatever the number of threads.
 
+mod common;
+
+use brooks::battery::{run_battery, BatteryConfig};
 use brooks::{Agent, AssemblyError, BinauralEnvelope, BoxedBehavior};
-use brooks_arbiters::{EchoRule, EchoRuleConfig, Oracle};
+use brooks_arbiters::{EchoRule, EchoRuleConfig, Oracle, OracleConfig};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
-use brooks_worlds::battery::{run_battery, BatteryConfig};
 use brooks_worlds::cochlea::Cochlea;
-use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
-use brooks_worlds::echo_bank::EchoBank;
-use brooks_worlds::echo_vr::EchoVr;
 use brooks_worlds::experiment::ExperimentSpec;
+use brooks_worlds::outcome::{ForagingLabeller, ForagingRates};
+use common::{echo_vr, spec};
 use std::path::PathBuf;
-use std::sync::Arc;
-
-fn spec(name: &str) -> ExperimentSpec {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../specs/experiments")
-        .join(format!("{name}.toml"));
-    ExperimentSpec::load(&path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn bank() -> Arc<EchoBank> {
-    Arc::new(EchoBank::new(Box::new(ProceduralSource::new(
-        ProceduralConfig::default(),
-    ))))
-}
 
 type Arb = Box<dyn brooks::Arbiter<BinauralEnvelope, EchoCues> + Send>;
 
@@ -55,6 +42,7 @@ fn a_bad_spec_names_the_file_key_and_reason() {
     let text = std::fs::read_to_string(path)
         .unwrap()
         .replace("time_limit_steps = 600", "time_limit_steps = 0");
+    assert!(ExperimentSpec::parse(&text, "x.toml").is_err());
     let err = ExperimentSpec::parse(&text, "box-maze.toml").unwrap_err().to_string();
     assert!(
         err.contains("box-maze.toml") && err.contains("task.time_limit_steps") && err.contains("at least 1"),
@@ -84,14 +72,20 @@ fn a_bad_spec_names_the_file_key_and_reason() {
 #[test]
 fn a_box_maze_battery_runs_and_does_not_depend_on_the_thread_count() {
     let spec = spec("box-maze");
-    let bank = bank();
-    let config = BatteryConfig::new(6, 7);
-    let make = || agent(Box::new(Oracle::default()));
+    let mut config = BatteryConfig::new(6, 7);
+    config.rules = spec.run.rules();
+    let make = || agent(Box::new(Oracle::new(OracleConfig::default(), "avoid", "approach")));
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-    let world = || EchoVr::new(&spec, bank.clone());
-    let a = one.install(|| run_battery(&spec, world, make, &config)).unwrap();
-    let b = two.install(|| run_battery(&spec, world, make, &config)).unwrap();
+    let world = || echo_vr(&spec);
+    let labels = spec.protocol.labels.unwrap();
+    let labeller = || ForagingLabeller::new(labels, false, false);
+    let a = one
+        .install(|| run_battery(world, make, labeller, &config, &|_| {}))
+        .unwrap();
+    let b = two
+        .install(|| run_battery(world, make, labeller, &config, &|_| {}))
+        .unwrap();
     assert_eq!(a.episodes, b.episodes);
     assert_eq!(a.episodes.len(), 6);
     let rates = a.rates();
@@ -102,10 +96,11 @@ fn a_box_maze_battery_runs_and_does_not_depend_on_the_thread_count() {
     }
     // The echo-only rule runs too.
     let rule = run_battery(
-        &spec,
         world,
-        || agent(Box::new(EchoRule::new(EchoRuleConfig::default()))),
+        || agent(Box::new(EchoRule::new(EchoRuleConfig::default(), "avoid", "approach"))),
+        labeller,
         &config,
+        &|_| {},
     )
     .unwrap();
     println!("rule, 6 episodes: {:?}", rule.rates());

@@ -1,26 +1,15 @@
 //! Echo synthesis end to end (docs/reference-model.md §1.3–§1.5, Q12): through the cochlea and the
 //! bat's cues, on the embedded procedural bank.
 
-use brooks::{BinauralEnvelope, CueExtractor, Environment, Pose, SeedTree, Sensor};
+mod common;
+
+use brooks::{BinauralEnvelope, CueContext, CueExtractor, Environment, Pose, SeedTree, Sensor};
 use brooks_behaviors::{EchoCueExtractor, EchoCues};
 use brooks_worlds::cochlea::Cochlea;
-use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
-use brooks_worlds::echo_bank::{CellId, Ear, EchoBank, EchoClass};
-use brooks_worlds::experiment::ExperimentSpec;
+use brooks_worlds::echo_bank::{CellId, Ear};
 use brooks_worlds::synthesis::{EchoSynth, Object, SynthConfig};
 use brooks_worlds::waveform::BinauralWaveform;
-use std::path::PathBuf;
-use std::sync::{Arc, OnceLock};
-
-fn bank() -> Arc<EchoBank> {
-    static BANK: OnceLock<Arc<EchoBank>> = OnceLock::new();
-    BANK.get_or_init(|| {
-        Arc::new(EchoBank::new(Box::new(ProceduralSource::new(
-            ProceduralConfig::default(),
-        ))))
-    })
-    .clone()
-}
+use common::{bank, echo_vr, spec, PLANT, POLE};
 
 /// The cues of one call at the origin facing east, with these objects, and the reference.
 fn hear(objects: &[Object], seed: u64) -> (EchoCues, BinauralEnvelope) {
@@ -38,13 +27,20 @@ fn hear(objects: &[Object], seed: u64) -> (EchoCues, BinauralEnvelope) {
     let mut cues = EchoCueExtractor::default();
     cues.reset(Some(&reference_percept));
     let mut frame = EchoCues::default();
-    cues.extract(&percept, &mut SeedTree::new(seed).child("cues").rng(), &mut frame);
+    let mut rng = SeedTree::new(seed).child("cues").rng();
+    let mut ctx = CueContext {
+        step: 0,
+        dt_s: 0.02,
+        executed: None,
+        rng: &mut rng,
+    };
+    cues.extract(&percept, &mut ctx, &mut frame);
     (frame, percept)
 }
 
 fn pole_at(distance: f64, azimuth_deg: f64) -> Object {
     let a = azimuth_deg.to_radians();
-    Object::new(distance * a.cos(), distance * a.sin(), EchoClass::Pole)
+    Object::new(distance * a.cos(), distance * a.sin(), POLE)
 }
 
 #[test]
@@ -78,7 +74,7 @@ fn the_onset_distance_follows_the_pole() {
 
 #[test]
 fn a_plant_in_front_hides_the_pole_behind() {
-    let plant = Object::new(0.8, 0.0, EchoClass::Plant);
+    let plant = Object::new(0.8, 0.0, PLANT);
     let mut synth = EchoSynth::new(bank(), SynthConfig::default());
     let mut wave = BinauralWaveform::zeros();
     synth
@@ -89,15 +85,15 @@ fn a_plant_in_front_hides_the_pole_behind() {
             &mut wave,
         )
         .unwrap();
-    let heard: Vec<EchoClass> = synth.in_view().iter().map(|v| v.class).collect();
-    assert_eq!(heard, [EchoClass::Plant], "the pole in the plant's 5° bin is occluded");
+    let heard: Vec<_> = synth.in_view().iter().map(|v| v.class).collect();
+    assert_eq!(heard, [PLANT], "the pole in the plant's 5° bin is occluded");
 }
 
 #[test]
 fn with_nothing_in_view_the_output_is_a_measured_background() {
     let mut synth = EchoSynth::new(bank(), SynthConfig::default());
     let mut wave = BinauralWaveform::zeros();
-    let far = Object::new(-3.0, 0.0, EchoClass::Plant);
+    let far = Object::new(-3.0, 0.0, PLANT);
     synth
         .synthesize(
             &Pose::new(0.0, 0.0, 0.0),
@@ -121,9 +117,7 @@ fn with_nothing_in_view_the_output_is_a_measured_background() {
 
 #[test]
 fn the_training_environment_starts_from_a_zero_observation() {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/foraging.toml");
-    let spec = ExperimentSpec::load(&path).unwrap();
-    let mut world = brooks_worlds::echo_vr::EchoVr::new(&spec, bank());
+    let mut world = echo_vr(&spec("foraging"));
     let (obs, info) = world.reset(5).unwrap();
     assert!(obs.left.iter().chain(&obs.right).all(|v| *v == 0.0));
     assert_eq!(info.level, 0);
@@ -137,10 +131,9 @@ fn the_training_environment_starts_from_a_zero_observation() {
 fn a_reset_reports_the_same_info_whatever_ran_before() {
     // A battery hands episodes to whichever env is free: the info of a reset must not depend
     // on that env's earlier episodes (it once reported the previous episode's last view).
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/foraging.toml");
-    let spec = ExperimentSpec::load(&path).unwrap();
-    let mut fresh = brooks_worlds::echo_vr::EchoVr::new(&spec, bank());
-    let mut used = brooks_worlds::echo_vr::EchoVr::new(&spec, bank());
+    let spec = spec("foraging");
+    let mut fresh = echo_vr(&spec);
+    let mut used = echo_vr(&spec);
     used.reset(1).unwrap();
     for _ in 0..30 {
         if used

@@ -7,7 +7,8 @@
 //! is first asked for: a full bank is gigabytes, and [`EchoBank`](super::EchoBank) caches what
 //! it reads.
 
-use super::{BankError, BankGrid, CellId, CellRecordings, EchoClass, EchoSource};
+use super::{BankError, BankGrid, CellId, CellRecordings, EchoSource};
+use crate::classes::{ClassRegistry, ObjectClass};
 use crate::npy::{self, Matrix, NpyError};
 use crate::waveform::SAMPLES;
 use std::path::{Path, PathBuf};
@@ -18,26 +19,33 @@ const EARS: [&str; 2] = ["left.npy", "right.npy"];
 pub struct LayoutSource {
     dir: PathBuf,
     grid: BankGrid,
-    /// The plant class's folder as found on disk: `planter` in the paper's code, `plant` in
-    /// some copies of the data.
-    plant_folder: &'static str,
+    /// Each class's folder as found on disk (by class index): its layout folder, or its name
+    /// or an alias where only that exists (`plant` in some copies of the data for `planter`).
+    folders: Vec<String>,
 }
 
 impl LayoutSource {
-    pub fn open(dir: &Path, grid: BankGrid) -> Result<Self, BankError> {
+    /// Open a bank of `classes` in `dir`, checking that every cell of the grid has its files.
+    pub fn open(dir: &Path, classes: &ClassRegistry, grid: BankGrid) -> Result<Self, BankError> {
         require_dir(dir)?;
-        let plant_folder = if !dir.join("planter").is_dir() && dir.join("plant").is_dir() {
-            "plant"
-        } else {
-            "planter"
-        };
+        let folders = classes
+            .iter()
+            .map(|(_, class)| {
+                std::iter::once(&class.folder)
+                    .chain(std::iter::once(&class.name))
+                    .chain(&class.aliases)
+                    .find(|f| dir.join(f).is_dir())
+                    .unwrap_or(&class.folder)
+                    .clone()
+            })
+            .collect();
         let source = Self {
             dir: dir.to_path_buf(),
             grid,
-            plant_folder,
+            folders,
         };
-        for cell in source.grid.cells() {
-            let folder = source.cell_dir(cell);
+        for cell in source.grid.cells(classes) {
+            let folder = source.cell_dir(classes.class(cell.class), cell);
             require_dir(&folder)?;
             for ear in EARS {
                 let path = folder.join(ear);
@@ -49,15 +57,12 @@ impl LayoutSource {
         Ok(source)
     }
 
-    /// [`CellId::folder`], with the plant class's folder replaced by the one on disk.
-    fn cell_dir(&self, cell: CellId) -> PathBuf {
-        let class = match cell.class {
-            EchoClass::Plant => self.plant_folder,
-            other => other.folder(),
-        };
-        let folder = cell.folder();
+    /// [`CellId::folder`], with the class's folder replaced by the one on disk.
+    fn cell_dir(&self, class: &ObjectClass, cell: CellId) -> PathBuf {
+        let folder = cell.folder(class);
         let leaf = folder.rsplit('/').next().unwrap_or_default();
-        self.dir.join(class).join(leaf)
+        let class_folder = self.folders.get(cell.class.index()).unwrap_or(&class.folder);
+        self.dir.join(class_folder).join(leaf)
     }
 }
 
@@ -70,13 +75,19 @@ impl EchoSource for LayoutSource {
         &self.grid
     }
 
-    fn recordings(&self, cell: CellId) -> Result<CellRecordings, BankError> {
+    fn recordings(&self, class: &ObjectClass, cell: CellId) -> Result<CellRecordings, BankError> {
         // The grid accepts a distance within 1e-9 of its own, but the folder is spelled from
-        // the grid's value: 0.5 + 1e-12 must still read `0.5_…`.
-        let cell = (self.grid.index(cell))
-            .and_then(|i| self.grid.cells().get(i).copied())
-            .ok_or_else(|| BankError::OffGrid { cell: cell.to_string() })?;
-        let folder = self.cell_dir(cell);
+        // the class's value: 0.5 + 1e-12 must still read `0.5_…`.
+        let distance_m = class
+            .distances_m
+            .iter()
+            .copied()
+            .find(|d| (d - cell.distance_m).abs() < 1e-9)
+            .filter(|_| self.grid.azimuths_deg.contains(&cell.azimuth_deg))
+            .ok_or_else(|| BankError::OffGrid {
+                cell: format!("{} at {} m, {}°", class.name, cell.distance_m, cell.azimuth_deg),
+            })?;
+        let folder = self.cell_dir(class, CellId { distance_m, ..cell });
         let rec = CellRecordings {
             left: read_ear(&folder.join("left.npy"))?,
             right: read_ear(&folder.join("right.npy"))?,
@@ -86,14 +97,15 @@ impl EchoSource for LayoutSource {
     }
 }
 
-/// Write every cell of `source` in the authors' layout, so that a generated bank can be read
-/// by the authors' code or shipped in place of theirs. Each cell is held to the checks
-/// [`LayoutSource`] makes on reading, so that what is written always reads back.
-pub fn write_layout(source: &dyn EchoSource, dir: &Path) -> Result<usize, BankError> {
+/// Write every cell of `classes` from `source` in the authors' layout, so that a generated
+/// bank can be read by the authors' code or shipped in place of theirs. Each cell is held to
+/// the checks [`LayoutSource`] makes on reading, so that what is written always reads back.
+pub fn write_layout(source: &dyn EchoSource, classes: &ClassRegistry, dir: &Path) -> Result<usize, BankError> {
     let mut written = 0;
-    for cell in source.grid().cells() {
-        let rec = source.recordings(cell)?;
-        let folder = dir.join(cell.folder());
+    for cell in source.grid().cells(classes) {
+        let class = classes.class(cell.class);
+        let rec = source.recordings(class, cell)?;
+        let folder = dir.join(cell.folder(class));
         require_same_rows(&folder, &rec)?;
         std::fs::create_dir_all(&folder).map_err(|e| layout_error(&folder, format!("cannot create folder: {e}")))?;
         for (ear, m) in EARS.into_iter().zip([&rec.left, &rec.right]) {
@@ -163,10 +175,25 @@ mod tests {
 
     fn grid() -> BankGrid {
         BankGrid {
-            pole_distances_m: vec![0.25, 0.5],
-            plant_distances_m: vec![0.5],
             azimuths_deg: vec![-1, 0, 1],
         }
+    }
+
+    /// The pole at 0.25 and 0.5 m, the plant at 0.5 m: 12 cells with the background's 3.
+    fn classes() -> ClassRegistry {
+        use crate::classes::reference;
+        let mut c = ClassRegistry::new();
+        c.register(ObjectClass {
+            distances_m: vec![0.25, 0.5],
+            ..reference::pole()
+        })
+        .unwrap();
+        c.register(ObjectClass {
+            distances_m: vec![0.5],
+            ..reference::plant()
+        })
+        .unwrap();
+        c
     }
 
     /// 12 cells of 1 to 3 repeats, filled with pseudo-random bit patterns (every finite f64 is
@@ -184,9 +211,9 @@ mod tests {
             &self.grid
         }
 
-        fn recordings(&self, cell: CellId) -> Result<CellRecordings, BankError> {
+        fn recordings(&self, _: &ObjectClass, cell: CellId) -> Result<CellRecordings, BankError> {
             let rows = 1 + cell.azimuth_deg.rem_euclid(3) as usize;
-            let seed = cell.distance_m.to_bits() ^ ((cell.azimuth_deg as u64) << 32) ^ ((cell.class as u64) << 48);
+            let seed = cell.distance_m.to_bits() ^ ((cell.azimuth_deg as u64) << 32) ^ ((cell.class.0 as u64) << 48);
             Ok(CellRecordings {
                 left: noise(rows, seed),
                 right: noise(rows, !seed),
@@ -222,7 +249,7 @@ mod tests {
 
     fn written() -> TempDir {
         let tmp = tempfile::tempdir().unwrap();
-        write_layout(&fixture(), tmp.path()).unwrap();
+        write_layout(&fixture(), &classes(), tmp.path()).unwrap();
         tmp
     }
 
@@ -232,10 +259,21 @@ mod tests {
 
     fn pole(distance_m: f64, azimuth_deg: i32) -> CellId {
         CellId {
-            class: EchoClass::Pole,
+            class: classes().resolve("pole").unwrap(),
             distance_m,
             azimuth_deg,
+            aspect_deg: 0,
         }
+    }
+
+    /// The recordings of `cell` from `source`, its class looked up.
+    fn read(source: &dyn EchoSource, cell: CellId) -> Result<CellRecordings, BankError> {
+        let c = classes();
+        source.recordings(c.class(cell.class), cell)
+    }
+
+    fn open(dir: &Path) -> Result<LayoutSource, BankError> {
+        LayoutSource::open(dir, &classes(), grid())
     }
 
     fn expect_layout_error<T>(result: Result<T, BankError>, path: &Path, reason: &str) {
@@ -250,17 +288,17 @@ mod tests {
     fn round_trip_is_bit_identical_for_every_cell() {
         let tmp = tempfile::tempdir().unwrap();
         let fixture = fixture();
-        assert_eq!(write_layout(&fixture, tmp.path()).unwrap(), 2 * 12);
+        assert_eq!(write_layout(&fixture, &classes(), tmp.path()).unwrap(), 2 * 12);
         assert!(tmp.path().join("pole/0.25_-1.0/right.npy").is_file());
         assert!(tmp.path().join("planter/0.5_1.0/left.npy").is_file());
         assert!(tmp.path().join("background/0.0_0.0/left.npy").is_file());
 
-        let source = LayoutSource::open(tmp.path(), grid()).unwrap();
+        let source = open(tmp.path()).unwrap();
         assert_eq!(source.describe(), format!("layout:{}", tmp.path().display()));
-        for cell in grid().cells() {
-            let (want, got) = (fixture.recordings(cell).unwrap(), source.recordings(cell).unwrap());
+        for cell in grid().cells(&classes()) {
+            let (want, got) = (read(&fixture, cell).unwrap(), read(&source, cell).unwrap());
             for ear in [Ear::Left, Ear::Right] {
-                assert_eq!(bits(got.ear(ear)), bits(want.ear(ear)), "{cell}, {ear:?}");
+                assert_eq!(bits(got.ear(ear)), bits(want.ear(ear)), "{cell:?}, {ear:?}");
             }
         }
     }
@@ -269,13 +307,14 @@ mod tests {
     fn the_plant_folder_alias_is_read() {
         let tmp = written();
         fs::rename(tmp.path().join("planter"), tmp.path().join("plant")).unwrap();
-        let source = LayoutSource::open(tmp.path(), grid()).unwrap();
+        let source = open(tmp.path()).unwrap();
         let cell = CellId {
-            class: EchoClass::Plant,
+            class: classes().resolve("plant").unwrap(),
             distance_m: 0.5,
             azimuth_deg: 1,
+            aspect_deg: 0,
         };
-        let (want, got) = (fixture().recordings(cell).unwrap(), source.recordings(cell).unwrap());
+        let (want, got) = (read(&fixture(), cell).unwrap(), read(&source, cell).unwrap());
         assert_eq!(bits(&got.left), bits(&want.left));
         assert_eq!(bits(&got.right), bits(&want.right));
     }
@@ -283,22 +322,16 @@ mod tests {
     #[test]
     fn cells_off_the_grid_are_refused_and_near_ones_read_the_grid_folder() {
         let tmp = written();
-        let source = LayoutSource::open(tmp.path(), grid()).unwrap();
+        let source = open(tmp.path()).unwrap();
+        assert!(matches!(read(&source, pole(0.75, 0)), Err(BankError::OffGrid { .. })));
+        assert!(matches!(read(&source, pole(0.5, 7)), Err(BankError::OffGrid { .. })));
         assert!(matches!(
-            source.recordings(pole(0.75, 0)),
-            Err(BankError::OffGrid { .. })
-        ));
-        assert!(matches!(
-            source.recordings(pole(0.5, 7)),
-            Err(BankError::OffGrid { .. })
-        ));
-        assert!(matches!(
-            source.recordings(CellId::background(2)),
+            read(&source, CellId::background(2)),
             Err(BankError::OffGrid { .. })
         ));
         assert_eq!(
-            source.recordings(pole(0.5 + 1e-12, 0)).unwrap(),
-            source.recordings(pole(0.5, 0)).unwrap()
+            read(&source, pole(0.5 + 1e-12, 0)).unwrap(),
+            read(&source, pole(0.5, 0)).unwrap()
         );
     }
 
@@ -306,13 +339,13 @@ mod tests {
     fn open_reports_a_missing_folder() {
         let tmp = written();
         let nowhere = tmp.path().join("nowhere");
-        expect_layout_error(LayoutSource::open(&nowhere, grid()), &nowhere, "missing folder");
+        expect_layout_error(open(&nowhere), &nowhere, "missing folder");
         let a_file = tmp.path().join("background/0.0_0.0/left.npy");
-        expect_layout_error(LayoutSource::open(&a_file, grid()), &a_file, "not a folder");
+        expect_layout_error(open(&a_file), &a_file, "not a folder");
 
         let cell = tmp.path().join("pole/0.5_1.0");
         fs::remove_dir_all(&cell).unwrap();
-        let err = LayoutSource::open(tmp.path(), grid());
+        let err = open(tmp.path());
         expect_layout_error(err, &cell, "missing folder");
     }
 
@@ -321,11 +354,11 @@ mod tests {
         let tmp = written();
         let path = tmp.path().join("planter/0.5_0.0/right.npy");
         fs::remove_file(&path).unwrap();
-        expect_layout_error(LayoutSource::open(tmp.path(), grid()), &path, "missing right.npy");
+        expect_layout_error(open(tmp.path()), &path, "missing right.npy");
         // The first missing file in grid order is the one reported.
         let first = tmp.path().join("background/0.0_1.0/left.npy");
         fs::remove_file(&first).unwrap();
-        expect_layout_error(LayoutSource::open(tmp.path(), grid()), &first, "missing left.npy");
+        expect_layout_error(open(tmp.path()), &first, "missing left.npy");
     }
 
     /// An npy file of float32, which numpy writes for `np.save(..., a.astype(np.float32))`.
@@ -422,16 +455,17 @@ mod tests {
             ),
         ];
         let tmp = written();
-        let cells = grid().cells();
+        let c = classes();
+        let cells = grid().cells(&c);
         assert!(cases.len() < cells.len());
         for ((ear, bytes, _, _), cell) in cases.iter().zip(&cells) {
-            fs::write(tmp.path().join(cell.folder()).join(ear), bytes).unwrap();
+            fs::write(tmp.path().join(cell.folder(c.class(cell.class))).join(ear), bytes).unwrap();
         }
 
-        let source = LayoutSource::open(tmp.path(), grid()).unwrap();
+        let source = open(tmp.path()).unwrap();
         for ((ear, _, check, text), cell) in cases.iter().zip(&cells) {
-            let path = tmp.path().join(cell.folder()).join(ear);
-            let err = source.recordings(*cell).unwrap_err();
+            let path = tmp.path().join(cell.folder(c.class(cell.class))).join(ear);
+            let err = read(&source, *cell).unwrap_err();
             assert!(
                 matches!(&err, BankError::File { path: p, problem } if *p == path && check(problem)),
                 "{err:?}"
@@ -444,7 +478,7 @@ mod tests {
         }
         // The untouched cells still read.
         for cell in &cells[cases.len()..] {
-            assert!(source.recordings(*cell).is_ok(), "{cell}");
+            assert!(read(&source, *cell).is_ok(), "{cell:?}");
         }
     }
 
@@ -454,8 +488,8 @@ mod tests {
         let folder = tmp.path().join("pole/0.25_0.0");
         fs::write(folder.join("left.npy"), npy::to_bytes(&noise(1, 1))).unwrap();
         fs::write(folder.join("right.npy"), npy::to_bytes(&noise(2, 2))).unwrap();
-        let source = LayoutSource::open(tmp.path(), grid()).unwrap();
-        let err = source.recordings(pole(0.25, 0));
+        let source = open(tmp.path()).unwrap();
+        let err = read(&source, pole(0.25, 0));
         expect_layout_error(err, &folder, "left.npy has 1, right.npy has 2");
     }
 
@@ -464,7 +498,7 @@ mod tests {
         let tmp = tempfile::tempdir().unwrap();
         let a_file = tmp.path().join("bank");
         fs::write(&a_file, "not a folder").unwrap();
-        let err = write_layout(&fixture(), &a_file);
+        let err = write_layout(&fixture(), &classes(), &a_file);
         expect_layout_error(err, &a_file.join("background/0.0_-1.0"), "cannot create folder");
     }
 
@@ -480,7 +514,7 @@ mod tests {
             &self.0
         }
 
-        fn recordings(&self, _: CellId) -> Result<CellRecordings, BankError> {
+        fn recordings(&self, _: &ObjectClass, _: CellId) -> Result<CellRecordings, BankError> {
             let m = Matrix {
                 rows: 3,
                 columns: 100,
@@ -497,7 +531,7 @@ mod tests {
     fn write_layout_refuses_what_would_not_read_back() {
         let tmp = tempfile::tempdir().unwrap();
         let path = tmp.path().join("background/0.0_-1.0/left.npy");
-        match write_layout(&Short(grid()), tmp.path()) {
+        match write_layout(&Short(grid()), &classes(), tmp.path()) {
             Err(BankError::File {
                 path: p,
                 problem: NpyError::Shape { got: (3, 100), .. },

@@ -12,10 +12,11 @@
 //! float64; rows are repeats. Every row of the files is a repeat of every cell.
 
 use super::procedural::ProceduralConfig;
-use super::{BankError, BankGrid, CellId, CellRecordings, EchoClass, EchoSource};
+use super::{BankError, BankGrid, CellId, CellRecordings, EchoSource};
+use crate::classes::{ClassId, ClassRegistry, ObjectClass};
 use crate::npy::{self, Matrix};
 use crate::synthesis::shift::{paste, Placement};
-use crate::synthesis::windows;
+use crate::synthesis::windows::Window;
 use crate::waveform::SAMPLES;
 use brooks::SeedTree;
 use std::path::{Path, PathBuf};
@@ -23,9 +24,11 @@ use std::path::{Path, PathBuf};
 /// One measured file.
 #[derive(Clone, Debug)]
 struct Measured {
-    class: EchoClass,
+    class: ClassId,
     distance_m: f64,
     rows: Matrix,
+    /// Where the object's echo lies in it (its class's windows at its distance).
+    windows: Vec<Window>,
 }
 
 pub struct MeasuredSource {
@@ -37,8 +40,10 @@ pub struct MeasuredSource {
 }
 
 impl MeasuredSource {
-    /// Read every `<class>-<distance>m.npy` of `dir`. Needs at least one pole and one plant.
-    pub fn open(dir: &Path) -> Result<Self, BankError> {
+    /// Read every `<class>-<distance>m.npy` of `dir` whose prefix names one of `classes`
+    /// (its name, layout folder or an alias: `planter-0.5m.npy` is the plant). Needs at least
+    /// one recording; a cell of a class with none is refused when it is asked for.
+    pub fn open(dir: &Path, classes: &ClassRegistry) -> Result<Self, BankError> {
         let layout = |reason: &str| BankError::Layout {
             path: dir.to_path_buf(),
             reason: reason.to_string(),
@@ -48,7 +53,7 @@ impl MeasuredSource {
         let mut names: Vec<PathBuf> = entries.filter_map(|e| e.ok()).map(|e| e.path()).collect();
         names.sort();
         for path in names {
-            let Some((class, distance_m)) = parse_name(&path) else {
+            let Some((class, distance_m)) = parse_name(&path, classes) else {
                 continue;
             };
             let rows = npy::read(&path).map_err(|problem| BankError::File {
@@ -61,18 +66,20 @@ impl MeasuredSource {
                     path: path.clone(),
                     problem,
                 })?;
+            let windows = classes.class(class).windows.echo_windows(distance_m);
             files.push(Measured {
                 class,
                 distance_m,
                 rows,
+                windows,
             });
         }
-        for class in [EchoClass::Pole, EchoClass::Plant] {
-            if !files.iter().any(|f| f.class == class) {
-                return Err(layout(&format!(
-                    "no {class} recording (expected files like pole-1m.npy, planter-0.5m.npy)"
-                )));
-            }
+        if files.is_empty() {
+            let known: Vec<&str> = classes.names().collect();
+            return Err(layout(&format!(
+                "no recording of {} (expected files like pole-1m.npy, planter-0.5m.npy)",
+                known.join(" or ")
+            )));
         }
         Ok(Self {
             dir: dir.to_path_buf(),
@@ -82,32 +89,29 @@ impl MeasuredSource {
         })
     }
 
-    fn nearest(&self, class: EchoClass, r: f64) -> Option<&Measured> {
+    fn nearest(&self, class: ClassId, r: f64) -> Option<&Measured> {
         self.files
             .iter()
             .filter(|f| f.class == class)
             .min_by(|a, b| (a.distance_m - r).abs().total_cmp(&(b.distance_m - r).abs()))
     }
 
-    /// The file used for backgrounds: the pole recorded furthest away (its window is the
-    /// shortest and latest, so the most of the recording is untouched).
+    /// The file used for backgrounds: the one whose object covers the fewest samples, and of
+    /// those the furthest (the pole recorded furthest away: its windows are the shortest and
+    /// latest, so the most of the recording is untouched).
     fn background_file(&self) -> Option<&Measured> {
+        let covered = |f: &Measured| -> usize {
+            f.windows
+                .iter()
+                .map(|w| {
+                    let (s, e) = w.samples();
+                    e.saturating_sub(s)
+                })
+                .sum()
+        };
         self.files
             .iter()
-            .filter(|f| f.class == EchoClass::Pole)
-            .max_by(|a, b| a.distance_m.total_cmp(&b.distance_m))
-    }
-
-    /// The windows of a measured file (where its object's echo lies).
-    fn object_windows(file: &Measured) -> Vec<windows::Window> {
-        match file.class {
-            EchoClass::Pole => windows::pole_main(file.distance_m)
-                .into_iter()
-                .chain(windows::pole_reverb(file.distance_m))
-                .collect(),
-            EchoClass::Plant => windows::plant(file.distance_m).into_iter().collect(),
-            EchoClass::Background => Vec::new(),
-        }
+            .min_by(|a, b| covered(a).cmp(&covered(b)).then(b.distance_m.total_cmp(&a.distance_m)))
     }
 
     fn background_row(&self, row: usize, left_ear: bool, azimuth_deg: i32) -> Vec<f64> {
@@ -129,7 +133,7 @@ impl MeasuredSource {
         let mut noise = vec![0.0; SAMPLES];
         self.model.noise.add_to(&mut rng, &mut noise);
         // Replace the object's echo by noise, with the span covering the whole pulse tail.
-        for w in Self::object_windows(file) {
+        for w in &file.windows {
             let (s, e) = w.samples();
             let e = (e + 300).min(SAMPLES);
             out[s..e].copy_from_slice(&noise[s..e]);
@@ -139,10 +143,10 @@ impl MeasuredSource {
 }
 
 /// `pole-1m.npy` → (pole, 1.0); `planter-0.5m.npy` → (plant, 0.5).
-fn parse_name(path: &Path) -> Option<(EchoClass, f64)> {
+fn parse_name(path: &Path, classes: &ClassRegistry) -> Option<(ClassId, f64)> {
     let stem = path.file_name()?.to_str()?.strip_suffix(".npy")?;
     let (class, distance) = stem.split_once('-')?;
-    let class = EchoClass::parse(class).filter(|c| *c != EchoClass::Background)?;
+    let class = classes.id(class).filter(|c| *c != ClassId::BACKGROUND)?;
     let distance: f64 = distance.strip_suffix('m')?.parse().ok()?;
     (distance.is_finite() && distance > 0.0).then_some((class, distance))
 }
@@ -156,17 +160,19 @@ impl EchoSource for MeasuredSource {
         &self.grid
     }
 
-    fn recordings(&self, cell: CellId) -> Result<CellRecordings, BankError> {
-        if self.grid.cells().iter().all(|c| c != &cell) {
-            return Err(BankError::OffGrid { cell: cell.to_string() });
+    fn recordings(&self, class: &ObjectClass, cell: CellId) -> Result<CellRecordings, BankError> {
+        if !self.grid.azimuths_deg.contains(&cell.azimuth_deg) {
+            return Err(BankError::OffGrid {
+                cell: format!("{} at {} m, {}°", class.name, cell.distance_m, cell.azimuth_deg),
+            });
         }
         let rows = self.background_file().map_or(1, |f| f.rows.rows).max(1);
-        let source = match cell.class {
-            EchoClass::Background => None,
-            class => Some(
-                self.nearest(class, cell.distance_m)
-                    .ok_or_else(|| BankError::Source(format!("no {class} recording")))?,
-            ),
+        let source = if cell.class == crate::classes::ClassId::BACKGROUND {
+            None
+        } else {
+            Some(self.nearest(cell.class, cell.distance_m).ok_or_else(|| {
+                BankError::Source(format!("{} holds no {} recording", self.dir.display(), class.name))
+            })?)
         };
         let build = |left_ear: bool| {
             let mut data = Vec::with_capacity(rows * SAMPLES);
@@ -175,7 +181,7 @@ impl EchoSource for MeasuredSource {
                 if let Some(file) = source {
                     let gain = self.model.directivity.gain(cell.azimuth_deg as f64, left_ear);
                     let real = file.rows.row(row % file.rows.rows.max(1)).unwrap_or(&[]);
-                    for w in Self::object_windows(file) {
+                    for w in &file.windows {
                         let (s, e) = w.samples();
                         let placement = Placement::shift(w.start_m, file.distance_m, cell.distance_m, gain);
                         // The moved window replaces what the background row had there.
@@ -205,10 +211,15 @@ mod tests {
 
     #[test]
     fn file_names_give_class_and_distance() {
-        assert_eq!(parse_name(Path::new("a/pole-1m.npy")), Some((EchoClass::Pole, 1.0)));
-        assert_eq!(parse_name(Path::new("planter-0.5m.npy")), Some((EchoClass::Plant, 0.5)));
-        assert_eq!(parse_name(Path::new("plant-0.75m.npy")), Some((EchoClass::Plant, 0.75)));
-        assert_eq!(parse_name(Path::new("README.md")), None);
-        assert_eq!(parse_name(Path::new("background-0m.npy")), None);
+        let mut classes = ClassRegistry::new();
+        let pole = classes.register(crate::classes::reference::pole()).unwrap();
+        let plant = classes.register(crate::classes::reference::plant()).unwrap();
+        let parse = |name: &str| parse_name(Path::new(name), &classes);
+        assert_eq!(parse("a/pole-1m.npy"), Some((pole, 1.0)));
+        assert_eq!(parse("planter-0.5m.npy"), Some((plant, 0.5)));
+        assert_eq!(parse("plant-0.75m.npy"), Some((plant, 0.75)));
+        assert_eq!(parse("README.md"), None);
+        assert_eq!(parse("background-0m.npy"), None);
+        assert_eq!(parse("flower-1m.npy"), None);
     }
 }

@@ -16,57 +16,13 @@ pub mod layout;
 pub mod measured;
 pub mod procedural;
 
+use crate::classes::{ClassId, ClassRegistry, ObjectClass};
 use crate::npy::{Matrix, NpyError};
 use crate::waveform::SAMPLES;
 use serde::{Deserialize, Serialize};
-use std::fmt;
 use std::path::PathBuf;
 use std::sync::{Arc, OnceLock};
 use thiserror::Error;
-
-/// The three classes of the bank.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EchoClass {
-    /// No object: the emission leak, room and noise.
-    Background,
-    /// The food: a cardboard pole, 10 cm in diameter.
-    Pole,
-    /// The obstacle: an artificial plant of about 50 cm.
-    Plant,
-}
-
-impl EchoClass {
-    pub const ALL: [EchoClass; 3] = [EchoClass::Background, EchoClass::Pole, EchoClass::Plant];
-
-    /// Folder name in the authors' layout (`planter` in the paper's code).
-    pub fn folder(self) -> &'static str {
-        match self {
-            EchoClass::Background => "background",
-            EchoClass::Pole => "pole",
-            EchoClass::Plant => "planter",
-        }
-    }
-
-    pub fn parse(name: &str) -> Option<Self> {
-        match name {
-            "background" => Some(EchoClass::Background),
-            "pole" => Some(EchoClass::Pole),
-            "plant" | "planter" => Some(EchoClass::Plant),
-            _ => None,
-        }
-    }
-}
-
-impl fmt::Display for EchoClass {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            EchoClass::Background => "background",
-            EchoClass::Pole => "pole",
-            EchoClass::Plant => "plant",
-        })
-    }
-}
 
 /// Which microphone.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -76,102 +32,114 @@ pub enum Ear {
     Right,
 }
 
-/// The grid of a bank: distances per class (m) and integer azimuths (°, + = left).
+/// The azimuths every class of a bank is recorded at (whole degrees, + = left): −45…45° in
+/// 1° steps for the reference bank (§1.2). The distances and aspects are each class's own
+/// ([`ObjectClass`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BankGrid {
-    pub pole_distances_m: Vec<f64>,
-    pub plant_distances_m: Vec<f64>,
     pub azimuths_deg: Vec<i32>,
 }
 
 impl BankGrid {
-    /// The grid of docs/reference-model.md §1.2: pole 0.25–2.5 m, plant 0.5–2.5 m (0.25 m steps),
-    /// background at 0 m, azimuths −45…45° in 1° steps.
+    /// The grid of docs/reference-model.md §1.2: azimuths −45…45° in 1° steps.
     pub fn reference() -> Self {
         Self {
-            pole_distances_m: (1..=10).map(|i| 0.25 * i as f64).collect(),
-            plant_distances_m: (2..=10).map(|i| 0.25 * i as f64).collect(),
             azimuths_deg: (-45..=45).collect(),
         }
     }
 
-    pub fn distances(&self, class: EchoClass) -> &[f64] {
-        match class {
-            EchoClass::Background => &[0.0],
-            EchoClass::Pole => &self.pole_distances_m,
-            EchoClass::Plant => &self.plant_distances_m,
-        }
-    }
-
-    /// Every cell of the grid, background first.
-    pub fn cells(&self) -> Vec<CellId> {
+    /// Every cell of every class, background first, in the bank's order: class, distance,
+    /// azimuth, aspect.
+    pub fn cells(&self, classes: &ClassRegistry) -> Vec<CellId> {
         let mut out = Vec::new();
-        for class in EchoClass::ALL {
-            for &distance_m in self.distances(class) {
+        for (id, class) in classes.iter() {
+            for &distance_m in &class.distances_m {
                 for &azimuth_deg in &self.azimuths_deg {
-                    out.push(CellId {
-                        class,
-                        distance_m,
-                        azimuth_deg,
-                    });
+                    for &aspect_deg in &class.aspects_deg {
+                        out.push(CellId {
+                            class: id,
+                            distance_m,
+                            azimuth_deg,
+                            aspect_deg,
+                        });
+                    }
                 }
             }
         }
         out
     }
 
-    fn index(&self, cell: CellId) -> Option<usize> {
+    /// The position of `cell` in [`BankGrid::cells`], given each class's first position.
+    fn index(&self, classes: &ClassRegistry, offsets: &[usize], cell: CellId) -> Option<usize> {
+        let class = classes.get(cell.class)?;
         let az = self.azimuths_deg.iter().position(|a| *a == cell.azimuth_deg)?;
-        let n_az = self.azimuths_deg.len();
-        let d = self
-            .distances(cell.class)
+        let d = class
+            .distances_m
             .iter()
             .position(|d| (d - cell.distance_m).abs() < 1e-9)?;
-        let offset = match cell.class {
-            EchoClass::Background => 0,
-            EchoClass::Pole => n_az,
-            EchoClass::Plant => n_az * (1 + self.pole_distances_m.len()),
-        };
-        Some(offset + d * n_az + az)
+        let aspect = class.aspects_deg.iter().position(|a| *a == cell.aspect_deg)?;
+        let n_az = self.azimuths_deg.len();
+        let n_aspect = class.aspects_deg.len();
+        Some(offsets.get(cell.class.index())? + (d * n_az + az) * n_aspect + aspect)
     }
 
-    fn len(&self) -> usize {
-        self.azimuths_deg.len() * (1 + self.pole_distances_m.len() + self.plant_distances_m.len())
+    /// Each class's first position in [`BankGrid::cells`], and the number of cells.
+    fn offsets(&self, classes: &ClassRegistry) -> (Vec<usize>, usize) {
+        let mut offsets = Vec::with_capacity(classes.len());
+        let mut n = 0;
+        for (_, class) in classes.iter() {
+            offsets.push(n);
+            n += class.distances_m.len() * self.azimuths_deg.len() * class.aspects_deg.len();
+        }
+        (offsets, n)
     }
 }
 
-/// One cell: a class at a reference distance and azimuth.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// One cell: a class at a recording distance, azimuth and aspect.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CellId {
-    pub class: EchoClass,
+    pub class: ClassId,
     pub distance_m: f64,
     pub azimuth_deg: i32,
+    /// The listener's bearing from the object's opening axis (0 for unoriented classes).
+    pub aspect_deg: i32,
 }
 
 impl CellId {
     pub fn background(azimuth_deg: i32) -> Self {
         Self {
-            class: EchoClass::Background,
+            class: ClassId::BACKGROUND,
             distance_m: 0.0,
             azimuth_deg,
+            aspect_deg: 0,
         }
     }
 
     /// The folder of this cell in the authors' layout: `str(dist) + "_" + str(float(az))`,
-    /// e.g. `pole/1.0_-3.0`, `background/0.0_0.0`.
-    pub fn folder(&self) -> String {
-        format!(
+    /// e.g. `pole/1.0_-3.0`, `background/0.0_0.0`; an oriented class adds `_` and the
+    /// aspect (`flower/1.0_-3.0_90.0`).
+    pub fn folder(&self, class: &ObjectClass) -> String {
+        let mut f = format!(
             "{}/{}_{}",
-            self.class.folder(),
+            class.folder,
             python_float(self.distance_m),
             python_float(self.azimuth_deg as f64)
-        )
+        );
+        if class.is_oriented() {
+            f.push('_');
+            f.push_str(&python_float(self.aspect_deg as f64));
+        }
+        f
     }
-}
 
-impl fmt::Display for CellId {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} at {} m, {}°", self.class, self.distance_m, self.azimuth_deg)
+    /// "pole at 1 m, 10°" (and the aspect for an oriented class), for messages.
+    pub fn describe(&self, classes: &ClassRegistry) -> String {
+        let class = classes.class(self.class);
+        let mut s = format!("{} at {} m, {}°", class.name, self.distance_m, self.azimuth_deg);
+        if class.is_oriented() {
+            s.push_str(&format!(", aspect {}°", self.aspect_deg));
+        }
+        s
     }
 }
 
@@ -217,8 +185,8 @@ pub trait EchoSource: Send + Sync {
     /// One line for logs and traces (`procedural(seed 1)`, `layout:/data/bank`).
     fn describe(&self) -> String;
     fn grid(&self) -> &BankGrid;
-    /// All repeats of both ears of one cell, as full recordings.
-    fn recordings(&self, cell: CellId) -> Result<CellRecordings, BankError>;
+    /// All repeats of both ears of one cell of `class`, as full recordings.
+    fn recordings(&self, class: &ObjectClass, cell: CellId) -> Result<CellRecordings, BankError>;
 }
 
 /// The samples of one cell that synthesis reads: rows × [start, start + len) per ear, f32
@@ -235,7 +203,7 @@ pub struct CachedCell {
 impl CachedCell {
     /// Keep samples [start, end) of every row; refuses recordings that are too short or
     /// have no rows (sources validate their files, this keeps the cache panic-free anyway).
-    fn from_recordings(cell: CellId, rec: &CellRecordings, start: usize, end: usize) -> Result<Self, BankError> {
+    fn from_recordings(cell: &str, rec: &CellRecordings, start: usize, end: usize) -> Result<Self, BankError> {
         let end = end.min(SAMPLES);
         let start = start.min(end);
         let len = end - start;
@@ -279,34 +247,26 @@ impl CachedCell {
     }
 }
 
-/// The sample span synthesis reads from a cell of `class` at `distance_m` (the union of
-/// its windows, §1.4; the full recording for backgrounds).
-pub type SpanOf = fn(EchoClass, f64) -> (usize, usize);
-
 /// A source with a lazy per-cell cache. Shared between threads (`Arc<EchoBank>`); each cell
 /// is built once, by whichever thread first needs it, and is a pure function of the source.
-/// A cell that failed to load keeps its error for the bank's lifetime (open a new bank to
-/// retry after fixing the files).
+/// A cell keeps only the samples its class's synthesis rule reads
+/// ([`EchoWindows::span`](crate::classes::EchoWindows::span)). A cell that failed to load
+/// keeps its error for the bank's lifetime (open a new bank to retry after fixing the files).
 pub struct EchoBank {
+    classes: Arc<ClassRegistry>,
     source: Box<dyn EchoSource>,
-    span: SpanOf,
+    offsets: Vec<usize>,
     cells: Vec<OnceLock<Result<Arc<CachedCell>, BankError>>>,
 }
 
 impl EchoBank {
-    /// A bank for echo synthesis: each cell keeps the samples its class's windows read
-    /// ([`crate::synthesis::windows::span_of`]).
-    pub fn new(source: Box<dyn EchoSource>) -> Self {
-        Self::with_span(source, crate::synthesis::windows::span_of)
-    }
-
-    /// A bank whose cells keep the samples `span` gives (for a reader other than the
-    /// synthesiser).
-    pub fn with_span(source: Box<dyn EchoSource>, span: SpanOf) -> Self {
-        let n = source.grid().len();
+    /// A bank of `classes` from `source`.
+    pub fn new(classes: Arc<ClassRegistry>, source: Box<dyn EchoSource>) -> Self {
+        let (offsets, n) = source.grid().offsets(&classes);
         Self {
+            classes,
             source,
-            span,
+            offsets,
             cells: (0..n).map(|_| OnceLock::new()).collect(),
         }
     }
@@ -319,6 +279,11 @@ impl EchoBank {
         self.source.grid()
     }
 
+    /// The classes the bank holds recordings of.
+    pub fn classes(&self) -> &Arc<ClassRegistry> {
+        &self.classes
+    }
+
     pub fn describe(&self) -> String {
         self.source.describe()
     }
@@ -327,12 +292,20 @@ impl EchoBank {
     pub fn cell(&self, cell: CellId) -> Result<&CachedCell, BankError> {
         let index = self
             .grid()
-            .index(cell)
-            .ok_or_else(|| BankError::OffGrid { cell: cell.to_string() })?;
+            .index(&self.classes, &self.offsets, cell)
+            .ok_or_else(|| BankError::OffGrid {
+                cell: cell.describe(&self.classes),
+            })?;
         let slot = self.cells[index].get_or_init(|| {
-            let rec = self.source.recordings(cell)?;
-            let (start, end) = (self.span)(cell.class, cell.distance_m);
-            Ok(Arc::new(CachedCell::from_recordings(cell, &rec, start, end)?))
+            let class = self.classes.class(cell.class);
+            let rec = self.source.recordings(class, cell)?;
+            let (start, end) = class.windows.span(cell.distance_m);
+            Ok(Arc::new(CachedCell::from_recordings(
+                &cell.describe(&self.classes),
+                &rec,
+                start,
+                end,
+            )?))
         });
         match slot {
             Ok(c) => Ok(c.as_ref()),
@@ -346,7 +319,7 @@ impl EchoBank {
     pub fn warm(&self) -> Result<(), BankError> {
         use rayon::prelude::*;
         self.grid()
-            .cells()
+            .cells(&self.classes)
             .par_iter()
             .try_for_each(|c| self.cell(*c).map(|_| ()))
     }
@@ -365,46 +338,41 @@ impl EchoBank {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::classes::reference;
+
+    fn classes() -> ClassRegistry {
+        let mut c = ClassRegistry::new();
+        c.register(reference::pole()).unwrap();
+        c.register(reference::plant()).unwrap();
+        c
+    }
 
     #[test]
     fn folder_names_follow_the_authors_layout() {
-        assert_eq!(
-            CellId {
-                class: EchoClass::Pole,
-                distance_m: 1.0,
-                azimuth_deg: -3
-            }
-            .folder(),
-            "pole/1.0_-3.0"
-        );
-        assert_eq!(
-            CellId {
-                class: EchoClass::Plant,
-                distance_m: 0.75,
-                azimuth_deg: 2
-            }
-            .folder(),
-            "planter/0.75_2.0"
-        );
-        assert_eq!(CellId::background(0).folder(), "background/0.0_0.0");
-        assert_eq!(
-            CellId {
-                class: EchoClass::Pole,
-                distance_m: 1.5,
-                azimuth_deg: 15
-            }
-            .folder(),
-            "pole/1.5_15.0"
-        );
+        let c = classes();
+        let cell = |name: &str, distance_m: f64, azimuth_deg: i32| CellId {
+            class: c.resolve(name).unwrap(),
+            distance_m,
+            azimuth_deg,
+            aspect_deg: 0,
+        };
+        let folder = |cell: CellId| cell.folder(c.class(cell.class));
+        assert_eq!(folder(cell("pole", 1.0, -3)), "pole/1.0_-3.0");
+        assert_eq!(folder(cell("plant", 0.75, 2)), "planter/0.75_2.0");
+        assert_eq!(folder(CellId::background(0)), "background/0.0_0.0");
+        assert_eq!(folder(cell("pole", 1.5, 15)), "pole/1.5_15.0");
     }
 
     #[test]
     fn the_reference_grid_has_the_papers_counts() {
+        let c = classes();
         let g = BankGrid::reference();
-        let cells = g.cells();
+        let cells = g.cells(&c);
         assert_eq!(cells.len(), 91 + 910 + 819);
-        for (i, c) in cells.iter().enumerate() {
-            assert_eq!(g.index(*c), Some(i));
+        let (offsets, n) = g.offsets(&c);
+        assert_eq!(n, cells.len());
+        for (i, cell) in cells.iter().enumerate() {
+            assert_eq!(g.index(&c, &offsets, *cell), Some(i));
         }
     }
 }

@@ -24,11 +24,11 @@
 //! checks them, and checks the generator against the measured bank at distances it was not
 //! fitted on. Everything is seeded: a cell is a pure function of (seed, cell).
 
-use super::{BankError, BankGrid, CellId, CellRecordings, EchoClass, EchoSource};
+use super::{BankError, BankGrid, CellId, CellRecordings, EchoSource};
+use crate::classes::ObjectClass;
 use crate::npy::Matrix;
 use crate::waveform::{METRES_PER_SAMPLE, SAMPLES, SAMPLE_RATE_HZ};
 use brooks::{Rng, SeedTree};
-use rand::Rng as _;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -290,16 +290,6 @@ struct Arrival {
     phase: f64,
 }
 
-/// A leaf of a plant: offsets from the plant's centre (depth, across, up) and its strength.
-#[derive(Clone, Copy, Debug)]
-struct Leaf {
-    depth_m: f64,
-    across_m: f64,
-    up_m: f64,
-    strength: f64,
-    phase: f64,
-}
-
 /// A pulse envelope tabulated at 1/16 sample, linearly interpolated: rendering a plant
 /// cell adds ~10⁶ envelope samples, and evaluating exp/ln for each would dominate the cost.
 #[derive(Clone, Debug)]
@@ -404,120 +394,23 @@ impl ProceduralSource {
         self.config.emission_onset_sample + rho / METRES_PER_SAMPLE
     }
 
-    /// The leaves of the plant seen in repeat `row` (the same plant at every distance and
-    /// azimuth; the repeats are different orientations of it).
-    fn leaves(&self, row: usize) -> Vec<Leaf> {
-        let p = &self.config.plant;
-        let mut rng = self.tree.child("plant").index(row as u64).rng();
-        (0..p.leaves)
-            .map(|_| {
-                let exp: f64 = -rng.gen::<f64>().max(1e-12).ln();
-                let rayleigh = (-2.0 * rng.gen::<f64>().max(1e-12).ln()).sqrt() / (PI / 2.0).sqrt();
-                Leaf {
-                    depth_m: p.front_m + p.depth_m * exp,
-                    across_m: rng.gen_range(-p.half_width_m..=p.half_width_m),
-                    up_m: rng.gen_range(-p.half_width_m..=p.half_width_m),
-                    strength: rayleigh,
-                    phase: rng.gen_range(0.0..2.0 * PI),
-                }
-            })
-            .collect()
-    }
-
-    /// The reflections of the object of `cell` at one ear (direct and floor paths).
-    fn arrivals(&self, cell: CellId, row: usize, left_ear: bool, out: &mut Vec<Arrival>) {
-        let c = &self.config;
-        let az = (cell.azimuth_deg as f64).to_radians();
-        let (dir, across) = ((az.cos(), az.sin()), (-az.sin(), az.cos()));
-        let ear_y = if left_ear {
-            0.5 * c.directivity.ear_spacing_m
-        } else {
-            -0.5 * c.directivity.ear_spacing_m
-        };
-        // One-way range of a point: half the emitter→point→ear path, minus the head offset.
-        let range_of = |x: f64, y: f64, z: f64| {
-            let out_path = (x * x + y * y + z * z).sqrt();
-            let in_path = (x * x + (y - ear_y) * (y - ear_y) + z * z).sqrt();
-            0.5 * (out_path + in_path) - c.range_offset_m
-        };
-        let mut push = |rho: f64, strength: f64, exponent: f64, phase: f64, azimuth_deg: f64, jitter: f64| {
-            if rho <= 0.0 {
-                return;
-            }
-            let amplitude =
-                strength * rho.powf(-exponent) * self.absorption(rho) * c.directivity.gain(azimuth_deg, left_ear);
-            let onset = self.onset_of(rho) + jitter;
-            out.push(Arrival {
-                onset_sample: onset,
-                amplitude,
-                phase,
-            });
-            let (extra, ratio) = c.floor.at(rho);
-            out.push(Arrival {
-                onset_sample: onset + extra / METRES_PER_SAMPLE,
-                amplitude: amplitude * ratio,
-                phase,
-            });
-        };
-        match cell.class {
-            EchoClass::Background => {}
-            EchoClass::Pole => {
-                let mut rng = self
-                    .tree
-                    .child("pole")
-                    .index((cell.distance_m * 100.0).round() as u64)
-                    .index(az_key(cell))
-                    .index(row as u64)
-                    .rng();
-                let jitter = c.pole.timing_sd_samples * normal(&mut rng);
-                let strength = c.pole.amplitude * (1.0 + c.pole.amplitude_sd * normal(&mut rng));
-                let (x, y) = (cell.distance_m * dir.0, cell.distance_m * dir.1);
-                let rho = range_of(x, y, 0.0) - c.pole.radius_m;
-                push(
-                    rho,
-                    strength,
-                    c.pole.spreading_exponent,
-                    0.0,
-                    cell.azimuth_deg as f64,
-                    jitter,
-                );
-            }
-            EchoClass::Plant => {
-                for leaf in self.leaves(row) {
-                    let r = cell.distance_m + leaf.depth_m;
-                    let (x, y) = (
-                        r * dir.0 + leaf.across_m * across.0,
-                        r * dir.1 + leaf.across_m * across.1,
-                    );
-                    let rho = range_of(x, y, leaf.up_m);
-                    let azimuth_deg = y.atan2(x).to_degrees();
-                    push(
-                        rho,
-                        c.plant.amplitude * leaf.strength,
-                        c.plant.spreading_exponent,
-                        leaf.phase,
-                        azimuth_deg,
-                        0.0,
-                    );
-                }
-            }
-        }
-    }
-
-    /// One full recording.
-    pub fn recording(&self, cell: CellId, row: usize, left_ear: bool) -> Vec<f64> {
+    /// One full recording of a cell of `class` (the background for `ClassId::BACKGROUND`).
+    pub fn recording(&self, class: &ObjectClass, cell: CellId, row: usize, left_ear: bool) -> Vec<f64> {
         let c = &self.config;
         let mut out = vec![0.0; SAMPLES];
         let ear = if left_ear { 0 } else { 1 };
         let mut rng = self
             .tree
             .child("recording")
-            .child(&cell.class.to_string())
+            .child(&class.name)
             .index((cell.distance_m * 100.0).round() as u64)
             .index(az_key(cell))
             .index(row as u64)
-            .index(ear)
-            .rng();
+            .index(ear);
+        if cell.aspect_deg != 0 {
+            rng = rng.index(aspect_key(cell));
+        }
+        let mut rng = rng.rng();
         let emission_gain = 1.0 + c.emission_jitter * normal(&mut rng);
         let emission = Arrival {
             onset_sample: c.emission_onset_sample,
@@ -536,9 +429,15 @@ impl ProceduralSource {
                 &mut out,
             );
         }
-        let mut arrivals = Vec::new();
-        self.arrivals(cell, row, left_ear, &mut arrivals);
-        for a in arrivals {
+        let mut scene = Scene {
+            source: self,
+            cell,
+            row,
+            left_ear,
+            arrivals: Vec::new(),
+        };
+        class.model.reflections(&mut scene);
+        for a in scene.arrivals {
             self.render(&self.echo_table, a, &mut out);
         }
         c.noise.add_to(&mut rng, &mut out);
@@ -546,8 +445,128 @@ impl ProceduralSource {
     }
 }
 
+/// What a class's echo model ([`ProceduralObject`](crate::classes::ProceduralObject)) sees
+/// of one recording: the cell, the repeat, the ear, the generator's constants, seeded streams,
+/// and the geometry of the head; its reflections are rendered with every stage the classes
+/// share (spreading, absorption, directivity, the floor path).
+pub struct Scene<'a> {
+    source: &'a ProceduralSource,
+    cell: CellId,
+    row: usize,
+    left_ear: bool,
+    arrivals: Vec<Arrival>,
+}
+
+impl Scene<'_> {
+    /// The generator's constants (the reference classes read their models there).
+    pub fn config(&self) -> &ProceduralConfig {
+        &self.source.config
+    }
+
+    pub fn distance_m(&self) -> f64 {
+        self.cell.distance_m
+    }
+
+    /// The object's azimuth, degrees, + = left.
+    pub fn azimuth_deg(&self) -> f64 {
+        self.cell.azimuth_deg as f64
+    }
+
+    /// The listener's bearing from the object's opening axis, degrees.
+    pub fn aspect_deg(&self) -> f64 {
+        self.cell.aspect_deg as f64
+    }
+
+    /// Which repeat this recording is (0-based).
+    pub fn row(&self) -> usize {
+        self.row
+    }
+
+    pub fn left_ear(&self) -> bool {
+        self.left_ear
+    }
+
+    /// A stream for this cell and repeat, named by the model (`"pole"`): the same object in
+    /// the same cell sounds the same in both ears.
+    pub fn cell_rng(&self, stream: &str) -> Rng {
+        let mut node = self
+            .source
+            .tree
+            .child(stream)
+            .index((self.cell.distance_m * 100.0).round() as u64)
+            .index(az_key(self.cell))
+            .index(self.row as u64);
+        if self.cell.aspect_deg != 0 {
+            node = node.index(aspect_key(self.cell));
+        }
+        node.rng()
+    }
+
+    /// A stream for this repeat only (the same object at every distance and azimuth: the
+    /// plant's leaves).
+    pub fn repeat_rng(&self, stream: &str) -> Rng {
+        self.source.tree.child(stream).index(self.row as u64).rng()
+    }
+
+    /// A standard normal draw from `rng`.
+    pub fn normal(&self, rng: &mut Rng) -> f64 {
+        normal(rng)
+    }
+
+    /// The unit vectors along the line of sight to the object and across it (to the left),
+    /// in the head's frame (x ahead, y left).
+    pub fn axes(&self) -> ((f64, f64), (f64, f64)) {
+        let az = self.azimuth_deg().to_radians();
+        ((az.cos(), az.sin()), (-az.sin(), az.cos()))
+    }
+
+    /// One-way range of a point of the head's frame (m; z up): half the path
+    /// emitter → point → this ear, minus the head's offset.
+    pub fn range_of(&self, x: f64, y: f64, z: f64) -> f64 {
+        let c = &self.source.config;
+        let ear_y = if self.left_ear {
+            0.5 * c.directivity.ear_spacing_m
+        } else {
+            -0.5 * c.directivity.ear_spacing_m
+        };
+        let out_path = (x * x + y * y + z * z).sqrt();
+        let in_path = (x * x + (y - ear_y) * (y - ear_y) + z * z).sqrt();
+        0.5 * (out_path + in_path) - c.range_offset_m
+    }
+
+    /// A reflection at one-way range `rho` (m) of `strength` (the pulse amplitude at 1 m),
+    /// falling as ρ^−`exponent`, from `azimuth_deg`: rendered with two-way absorption and the
+    /// ear's directivity, once by the direct path and once by the floor (§1.4's second
+    /// packet). `jitter` moves the arrival, samples.
+    pub fn reflect(&mut self, rho: f64, strength: f64, exponent: f64, phase: f64, azimuth_deg: f64, jitter: f64) {
+        if rho <= 0.0 {
+            return;
+        }
+        let source = self.source;
+        let c = &source.config;
+        let amplitude =
+            strength * rho.powf(-exponent) * source.absorption(rho) * c.directivity.gain(azimuth_deg, self.left_ear);
+        let onset = source.onset_of(rho) + jitter;
+        self.arrivals.push(Arrival {
+            onset_sample: onset,
+            amplitude,
+            phase,
+        });
+        let (extra, ratio) = c.floor.at(rho);
+        self.arrivals.push(Arrival {
+            onset_sample: onset + extra / METRES_PER_SAMPLE,
+            amplitude: amplitude * ratio,
+            phase,
+        });
+    }
+}
+
 fn az_key(cell: CellId) -> u64 {
     (cell.azimuth_deg + 1000) as u64
+}
+
+fn aspect_key(cell: CellId) -> u64 {
+    (cell.aspect_deg + 1000) as u64
 }
 
 fn normal(rng: &mut Rng) -> f64 {
@@ -563,13 +582,17 @@ impl EchoSource for ProceduralSource {
         &self.grid
     }
 
-    fn recordings(&self, cell: CellId) -> Result<CellRecordings, BankError> {
-        if self.grid.index(cell).is_none() {
-            return Err(BankError::OffGrid { cell: cell.to_string() });
+    /// Any distance and aspect (the generator renders whatever it is asked); the azimuths of
+    /// its grid only (the directivity is defined over the field of view).
+    fn recordings(&self, class: &ObjectClass, cell: CellId) -> Result<CellRecordings, BankError> {
+        if !self.grid.azimuths_deg.contains(&cell.azimuth_deg) {
+            return Err(BankError::OffGrid {
+                cell: format!("{} at {} m, {}°", class.name, cell.distance_m, cell.azimuth_deg),
+            });
         }
         let rows = self.config.repeats.max(1);
         let matrix = |left: bool| {
-            let data = (0..rows).flat_map(|r| self.recording(cell, r, left)).collect();
+            let data = (0..rows).flat_map(|r| self.recording(class, cell, r, left)).collect();
             Matrix {
                 rows,
                 columns: SAMPLES,
@@ -587,33 +610,45 @@ impl EchoSource for ProceduralSource {
 mod tests {
     use super::*;
 
+    use crate::classes::{reference, ClassId};
+
+    fn pole_cell(azimuth_deg: i32) -> CellId {
+        CellId {
+            class: ClassId(1),
+            distance_m: 1.0,
+            azimuth_deg,
+            aspect_deg: 0,
+        }
+    }
+
     #[test]
     fn recordings_are_a_pure_function_of_seed_and_cell() {
         let source = ProceduralSource::new(ProceduralConfig::default());
-        let cell = CellId {
-            class: EchoClass::Pole,
-            distance_m: 1.0,
-            azimuth_deg: 10,
-        };
-        assert_eq!(source.recording(cell, 2, true), source.recording(cell, 2, true));
-        assert_ne!(source.recording(cell, 2, true), source.recording(cell, 3, true));
+        let (pole, cell) = (reference::pole(), pole_cell(10));
+        assert_eq!(
+            source.recording(&pole, cell, 2, true),
+            source.recording(&pole, cell, 2, true)
+        );
+        assert_ne!(
+            source.recording(&pole, cell, 2, true),
+            source.recording(&pole, cell, 3, true)
+        );
         let other = ProceduralSource::new(ProceduralConfig {
             seed: 2,
             ..ProceduralConfig::default()
         });
-        assert_ne!(source.recording(cell, 2, true), other.recording(cell, 2, true));
+        assert_ne!(
+            source.recording(&pole, cell, 2, true),
+            other.recording(&pole, cell, 2, true)
+        );
     }
 
     #[test]
     fn a_pole_on_the_left_is_louder_in_the_left_ear() {
         let source = ProceduralSource::new(ProceduralConfig::default());
-        let cell = CellId {
-            class: EchoClass::Pole,
-            distance_m: 1.0,
-            azimuth_deg: 20,
-        };
+        let (pole, cell) = (reference::pole(), pole_cell(20));
         let energy = |left: bool| {
-            source.recording(cell, 0, left)[1400..2000]
+            source.recording(&pole, cell, 0, left)[1400..2000]
                 .iter()
                 .map(|v| v * v)
                 .sum::<f64>()

@@ -1,11 +1,11 @@
 //! Echo synthesis per call (docs/reference-model.md §1.3–§1.5, code E `get_total_echo`): the
 //! binaural recording the bat would make at a pose, built from a bank's reference echoes.
 //!
-//! For each object in view ([`view`]): pick the reference distance just below it
-//! ([`windows::reference_distance`]), interpolate linearly between the two integer azimuths
-//! around it, and for each: cut the class's window from a random repeat with a random
-//! background repeat subtracted, move it to the object's distance ([`shift`]), and for a pole
-//! add its second packet. Sum all objects, add the artificial background (the first 582
+//! For each object in view ([`view`]): its class's rule
+//! ([`EchoWindows`](crate::classes::EchoWindows)) picks the reference distance just below it;
+//! interpolate linearly between the two integer azimuths around it, and for each: cut the
+//! class's windows from a random repeat with a random background repeat subtracted and move
+//! them to the object's distance ([`shift`]; the pole's second packet is one of its windows). Sum all objects, add the artificial background (the first 582
 //! samples of a measured background — the emission — then Gaussian noise), and band-pass
 //! 20–80 kHz. With nothing in view the output is a measured background recording as is.
 
@@ -13,14 +13,14 @@ pub mod shift;
 pub mod view;
 pub mod windows;
 
-use crate::echo_bank::{BankError, CachedCell, CellId, Ear, EchoBank, EchoClass};
+use crate::classes::Piece;
+use crate::echo_bank::{BankError, CachedCell, CellId, Ear, EchoBank};
 use crate::filters::BANDPASS2_20_80K;
 use crate::noise::GaussianNoise;
-use crate::waveform::{sample_at_range, BinauralWaveform, SAMPLES};
+use crate::waveform::{BinauralWaveform, SAMPLES};
 use brooks::{Pose, Rng};
 use rand::{Rng as _, RngCore as _};
 use serde::{Deserialize, Serialize};
-use shift::Placement;
 use std::sync::Arc;
 pub use view::{InView, Object, ViewConfig};
 
@@ -58,12 +58,9 @@ pub struct EchoSynth {
     in_view: Vec<InView>,
     /// Per-sample gains of the window being pasted.
     spreading: shift::SpreadingGains,
+    /// The pieces of the object being pasted.
+    pieces: Vec<Piece>,
     noise: GaussianNoise,
-}
-
-/// A pole's second packet arrives 1.134·e^(−2.532·r) + 0.14 m after the main one (code E).
-fn reverb_delay_m(r: f64) -> f64 {
-    1.134 * (-2.532 * r).exp() + 0.14
 }
 
 impl EchoSynth {
@@ -73,6 +70,7 @@ impl EchoSynth {
             config,
             in_view: Vec::with_capacity(64),
             spreading: shift::SpreadingGains::default(),
+            pieces: Vec::with_capacity(4),
             noise: GaussianNoise::default(),
         }
     }
@@ -115,15 +113,7 @@ impl EchoSynth {
             .chain(out.right[..n].iter_mut())
             .for_each(|v| *v = 0.0);
         for seen in &self.in_view {
-            Self::add_object(
-                &self.bank,
-                &mut self.spreading,
-                seen.class,
-                seen.distance_m,
-                seen.azimuth_deg,
-                rng,
-                out,
-            )?;
+            Self::add_object(&self.bank, &mut self.spreading, &mut self.pieces, seen, rng, out)?;
         }
         self.add_artificial_background(rng, out)?;
         band_pass_summed(&mut out.left[..n], &mut out.right[..n]);
@@ -166,23 +156,29 @@ impl EchoSynth {
         Ok(())
     }
 
-    /// One object: the two azimuth neighbours around it, weighted linearly (§1.4). Both
-    /// neighbours share the reference distance, hence the windows, the moves and the
-    /// per-sample gains, which are computed once and applied to both neighbours and ears in
-    /// one pass.
+    /// One object: the two azimuth neighbours around it, weighted linearly (§1.4), at the
+    /// class's recorded aspect nearest to the object's. Both neighbours share the reference
+    /// distance, hence the windows, the moves and the per-sample gains, which are computed
+    /// once and applied to both neighbours and ears in one pass.
     fn add_object<'a>(
         bank: &'a EchoBank,
         spreading: &mut shift::SpreadingGains,
-        class: EchoClass,
-        r: f64,
-        azimuth_deg: f64,
+        pieces: &mut Vec<Piece>,
+        seen: &InView,
         rng: &mut Rng,
         out: &mut BinauralWaveform,
     ) -> Result<(), BankError> {
+        let (r, azimuth_deg) = (seen.distance_m, seen.azimuth_deg);
+        let class = bank.classes().class(seen.class);
+        let aspect_deg = if class.is_oriented() {
+            class.nearest_aspect(seen.aspect_deg)
+        } else {
+            0
+        };
         let sign = if azimuth_deg < 0.0 { -1.0 } else { 1.0 };
         let magnitude = azimuth_deg.abs();
         let frac = magnitude - magnitude.floor();
-        let r_ref = windows::reference_distance(class, r);
+        let r_ref = class.windows.reference_distance(r);
         let mut refs: [Option<Reference<'a>>; 2] = [None, None];
         for (slot, (az, weight)) in refs
             .iter_mut()
@@ -194,9 +190,10 @@ impl EchoSynth {
             }
             let azimuth = (sign * az) as i32;
             let cell = bank.cell(CellId {
-                class,
+                class: seen.class,
                 distance_m: r_ref,
                 azimuth_deg: azimuth,
+                aspect_deg,
             })?;
             let background = bank.cell(CellId::background(azimuth))?;
             let row = rng.gen_range(0..cell.rows.max(1));
@@ -209,8 +206,8 @@ impl EchoSynth {
                 weight,
             });
         }
-        for piece in pieces(class, r_ref, r) {
-            let (from, len, placement) = piece;
+        class.windows.pieces(r_ref, r, pieces);
+        for &Piece { from, len, placement } in pieces.iter() {
             let n = len.min(out.left.len().saturating_sub(placement.to));
             let gains = spreading.fill(placement, n);
             for (ear, dst) in [(Ear::Left, &mut out.left), (Ear::Right, &mut out.right)] {
@@ -304,70 +301,6 @@ struct Reference<'a> {
     row: usize,
     bg_row: usize,
     weight: f64,
-}
-
-/// The windows cut from a recording at `r_ref` for an object at `r`, each with where it
-/// lands (§1.4): the plant's window; the pole's main packet and, below 2.5 m, its second
-/// packet (for 0.5 ≤ r < 1 the next reference's second-packet window, cut from this
-/// recording with a scalar gain 1.2·(r − r2) + 0.7; for r < 0.5 unattenuated; for r ≥ 1 with
-/// the usual absorption and spreading).
-fn pieces(class: EchoClass, r_ref: f64, r: f64) -> impl Iterator<Item = (usize, usize, Placement)> {
-    let window = |w: windows::Window| {
-        let (s, e) = w.samples();
-        (s, e.saturating_sub(s))
-    };
-    let mut out: [Option<(usize, usize, Placement)>; 2] = [None, None];
-    match class {
-        EchoClass::Background => {}
-        EchoClass::Plant => {
-            if let Some(w) = windows::plant(r_ref) {
-                let (s, len) = window(w);
-                out[0] = Some((s, len, Placement::shift(w.start_m, r_ref, r, 1.0)));
-            }
-        }
-        EchoClass::Pole => {
-            if let Some(main) = windows::pole_main(r_ref) {
-                let (s, len) = window(main);
-                out[0] = Some((s, len, Placement::shift(main.start_m, r_ref, r, 1.0)));
-                if r < 2.5 {
-                    if (0.5..1.0).contains(&r) {
-                        let r2 = if r < 0.75 { 0.75 } else { 1.0 };
-                        if let (Some(rev), Some(main2)) = (windows::pole_reverb(r2), windows::pole_main(r2)) {
-                            let (s, len) = window(rev);
-                            let to = sample_at_range(main2.start_m + (r - r2) + reverb_delay_m(r));
-                            let p = Placement {
-                                from: s,
-                                to,
-                                gain: 1.2 * (r - r2) + 0.7,
-                                spreading: false,
-                            };
-                            out[1] = Some((s, len, p));
-                        }
-                    } else if let Some(rev) = windows::pole_reverb(r_ref) {
-                        let (s, len) = window(rev);
-                        let to = sample_at_range(main.start_m + (r - r_ref) + reverb_delay_m(r));
-                        let p = if r >= 1.0 {
-                            Placement {
-                                from: s,
-                                to,
-                                gain: shift::absorption(r - r_ref),
-                                spreading: true,
-                            }
-                        } else {
-                            Placement {
-                                from: s,
-                                to,
-                                gain: 1.0,
-                                spreading: false,
-                            }
-                        };
-                        out[1] = Some((s, len, p));
-                    }
-                }
-            }
-        }
-    }
-    out.into_iter().flatten()
 }
 
 #[cfg(test)]

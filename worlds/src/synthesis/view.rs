@@ -1,23 +1,40 @@
 //! What the bat hears in one call (docs/reference-model.md §1.3, code E `envs_utils.get_objects_inView`):
 //! the objects within 2.5 m and ±45°, after occlusion by 5° bins.
 
-use crate::echo_bank::EchoClass;
+use crate::classes::ClassId;
 use brooks::nalgebra::Point2;
+use brooks::pose::wrap_signed;
 use brooks::Pose;
 use serde::{Deserialize, Serialize};
 
-/// An object of an arena: where it stands (m) and what it is.
+/// An object of an arena: where it stands (m), what it is, and for an object that sounds
+/// different from different sides, where its opening faces.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Object {
     pub position: Point2<f64>,
-    pub class: EchoClass,
+    pub class: ClassId,
+    /// The direction of its opening axis, degrees counter-clockwise from +x.
+    pub orientation_deg: Option<f64>,
 }
 
 impl Object {
-    pub fn new(x_m: f64, y_m: f64, class: EchoClass) -> Self {
+    pub fn new(x_m: f64, y_m: f64, class: ClassId) -> Self {
         Self {
             position: Point2::new(x_m, y_m),
             class,
+            orientation_deg: None,
+        }
+    }
+
+    /// The bearing of `point` from this object's opening axis, degrees in [−180, 180): 0 when
+    /// the point is straight in front of the opening. 0 for an object without orientation.
+    pub fn aspect_deg(&self, point: &Point2<f64>) -> f64 {
+        match self.orientation_deg {
+            None => 0.0,
+            Some(orientation) => {
+                let d = point - self.position;
+                wrap_signed(d.y.atan2(d.x) - orientation.to_radians()).to_degrees()
+            }
         }
     }
 }
@@ -27,10 +44,12 @@ impl Object {
 pub struct InView {
     /// Index into the arena's object list.
     pub index: usize,
-    pub class: EchoClass,
+    pub class: ClassId,
     pub distance_m: f64,
     /// Positive = on the bat's left (counter-clockwise), degrees.
     pub azimuth_deg: f64,
+    /// The bat's bearing from the object's opening axis ([`Object::aspect_deg`]), degrees.
+    pub aspect_deg: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -95,6 +114,7 @@ impl ViewConfig {
                 class: o.class,
                 distance_m,
                 azimuth_deg: -a,
+                aspect_deg: o.aspect_deg(&pose.position),
             });
         }
         if self.occlusion_bin_deg > 0.0 {
@@ -128,7 +148,7 @@ mod tests {
     use super::*;
 
     fn obj(x: f64, y: f64) -> Object {
-        Object::new(x, y, EchoClass::Plant)
+        Object::new(x, y, ClassId(2))
     }
 
     #[test]
@@ -162,6 +182,24 @@ mod tests {
             kept,
             [0, 2, 3],
             "the further object behind is dropped, the duplicate kept"
+        );
+    }
+
+    #[test]
+    fn the_aspect_is_the_bearing_from_the_opening_axis() {
+        let mut flower = obj(1.0, 0.0);
+        assert_eq!(flower.aspect_deg(&Point2::new(0.0, 0.0)), 0.0, "no orientation");
+        flower.orientation_deg = Some(180.0);
+        assert!(
+            flower.aspect_deg(&Point2::new(0.0, 0.0)).abs() < 1e-12,
+            "facing the bat"
+        );
+        flower.orientation_deg = Some(90.0);
+        assert!((flower.aspect_deg(&Point2::new(0.0, 0.0)) - 90.0).abs() < 1e-12);
+        flower.orientation_deg = Some(0.0);
+        assert!(
+            (flower.aspect_deg(&Point2::new(0.0, 0.0)).abs() - 180.0).abs() < 1e-12,
+            "behind it"
         );
     }
 

@@ -2,9 +2,9 @@
 //! `Setting.py`): which part of a recording at reference distance r_ref is the pole's main
 //! packet, its second ("reverb") packet, or the plant's echo. Distances are one-way ranges in
 //! metres; a window [start, end) becomes samples by the nearest sample of the range axis.
+//! The classes that use them are `crate::classes::reference`.
 
-use crate::echo_bank::EchoClass;
-use crate::waveform::{sample_at_range, SAMPLES};
+use crate::waveform::sample_at_range;
 
 /// (r_ref, main start, main end, reverb start, reverb end) of the pole, m. No reverb at 2.5 m.
 const POLE: [(f64, f64, f64, f64, f64); 10] = [
@@ -75,67 +75,22 @@ pub fn plant(r_ref: f64) -> Option<Window> {
     })
 }
 
-/// The samples synthesis may read from a cell: the union of every window cut from a
-/// recording at `r_ref` (for the pole at 0.5 and 0.75 m this includes the reverb windows of
-/// 0.75 and 1.0 m, which the reference code cuts from them); the whole recording for a
-/// background.
-pub fn span_of(class: EchoClass, r_ref: f64) -> (usize, usize) {
-    let windows: Vec<Window> = match class {
-        EchoClass::Background => return (0, SAMPLES),
-        EchoClass::Plant => plant(r_ref).into_iter().collect(),
-        EchoClass::Pole => {
-            let mut w: Vec<Window> = pole_main(r_ref).into_iter().chain(pole_reverb(r_ref)).collect();
-            let borrowed = if (r_ref - 0.5).abs() < 1e-9 {
-                pole_reverb(0.75)
-            } else if (r_ref - 0.75).abs() < 1e-9 {
-                pole_reverb(1.0)
-            } else {
-                None
-            };
-            w.extend(borrowed);
-            w
-        }
-    };
-    let start = windows.iter().map(|w| w.samples().0).min().unwrap_or(0);
-    let end = windows.iter().map(|w| w.samples().1).max().unwrap_or(0);
-    (start, end.max(start))
-}
-
-/// The reference distance of an object at `r` (§1.4): the grid distance just below it
-/// (⌊4r⌋/4, 2.5 at and beyond 2.5 m), clamped up to the class's nearest recording (0.25 m for
-/// the pole, 0.5 m for the plant). The clamp breaks the "just below" rule at close range.
-pub fn reference_distance(class: EchoClass, r: f64) -> f64 {
-    let r_ref = if 4.0 * r < 10.0 { (4.0 * r).floor() / 4.0 } else { 2.5 };
-    match class {
-        EchoClass::Plant => r_ref.max(0.5),
-        EchoClass::Pole => r_ref.max(0.25),
-        EchoClass::Background => 0.0,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn reference_distance_rounds_down_with_the_clamps() {
-        assert_eq!(reference_distance(EchoClass::Pole, 1.37), 1.25);
-        assert_eq!(reference_distance(EchoClass::Pole, 2.5), 2.5);
-        assert_eq!(reference_distance(EchoClass::Pole, 0.1), 0.25);
-        assert_eq!(reference_distance(EchoClass::Plant, 0.3), 0.5);
-        assert_eq!(reference_distance(EchoClass::Plant, 0.99), 0.75);
-    }
-
-    #[test]
-    fn spans_cover_the_windows() {
-        let (s, e) = span_of(EchoClass::Pole, 0.5);
-        assert_eq!(s, sample_at_range(0.38));
-        assert_eq!(e, sample_at_range(1.15));
+    fn the_tables_cover_the_grid() {
+        for i in 1..=10 {
+            assert!(pole_main(0.25 * i as f64).is_some());
+        }
+        for i in 2..=10 {
+            assert!(plant(0.25 * i as f64).is_some());
+        }
+        assert!(pole_reverb(2.5).is_none() && pole_reverb(2.25).is_some());
         assert_eq!(
-            span_of(EchoClass::Plant, 2.5),
-            (sample_at_range(2.24), sample_at_range(2.72))
+            plant(2.5).map(|w| w.samples()),
+            Some((sample_at_range(2.24), sample_at_range(2.72)))
         );
-        assert_eq!(span_of(EchoClass::Background, 0.0), (0, SAMPLES));
-        assert!(pole_reverb(2.5).is_none());
     }
 }

@@ -1,0 +1,121 @@
+//! The framework's battery runner on a world that is not EchoVR, with a labeller of the
+//! user's that keeps what it needs (the commands executed, the contacts), with outcome labels
+//! of its own; the same results whatever the number of threads, and shards that merge into
+//! the whole.
+
+use brooks::battery::{run_battery, BatteryConfig, BatteryReport, EpisodeOutcome, Labeller, Verdict};
+use brooks::trace::{StepRecord, TraceError};
+use brooks::{Agent, AssemblyError, BinauralEnvelope, BoxedBehavior, EpisodeRules, EpisodeSummary, Event, TraceSink};
+use brooks_arbiters::RandomChoice;
+use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
+use brooks_worlds::toy::{IdealEar, ToyInfo, ToySpec, ToyWorld};
+use serde::{Deserialize, Serialize};
+
+/// A task's own outcome: how the episode ended, and the fastest command the body executed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct Corridor {
+    label: String,
+    top_speed_m_s: f64,
+}
+
+impl EpisodeOutcome for Corridor {
+    fn label(&self) -> &str {
+        &self.label
+    }
+}
+
+/// Keeps the commands while the episode runs; labels it at the end by its last event.
+#[derive(Clone, Default)]
+struct CorridorLabeller {
+    top_speed_m_s: f64,
+}
+
+impl TraceSink<BinauralEnvelope, EchoCues, ToyInfo> for CorridorLabeller {
+    fn reset(&mut self, _episode: u64, _info: &ToyInfo) -> Result<(), TraceError> {
+        self.top_speed_m_s = 0.0;
+        Ok(())
+    }
+    fn record(&mut self, r: &StepRecord<'_, BinauralEnvelope, EchoCues, ToyInfo>) -> Result<(), TraceError> {
+        self.top_speed_m_s = self.top_speed_m_s.max(r.command.linear_m_s);
+        Ok(())
+    }
+}
+
+impl Labeller<BinauralEnvelope, EchoCues, ToyInfo> for CorridorLabeller {
+    type Outcome = Corridor;
+    fn outcome(&mut self, summary: &EpisodeSummary<ToyInfo>) -> Verdict<Corridor> {
+        let label = match summary.last_info.event {
+            Event::Capture { .. } => "fed",
+            Event::Collision { .. } => "crashed",
+            _ => "timed_out",
+        };
+        Verdict::Keep(Corridor {
+            label: label.into(),
+            top_speed_m_s: self.top_speed_m_s,
+        })
+    }
+}
+
+type Toy = Agent<IdealEar, EchoCueExtractor, RandomChoice>;
+
+fn agent() -> Result<Toy, AssemblyError> {
+    let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
+    Agent::new(
+        IdealEar,
+        EchoCueExtractor::default(),
+        loops,
+        RandomChoice,
+        ToySpec::STEP_S,
+    )
+}
+
+fn battery(threads: usize, shard: (u64, u64)) -> BatteryReport<Corridor> {
+    let mut config = BatteryConfig::new(24, 5);
+    config.name = "corridor".into();
+    config.rules = EpisodeRules::capped(400);
+    config.shard = shard;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        run_battery(
+            || ToyWorld::new(ToySpec::corridor()),
+            agent,
+            CorridorLabeller::default,
+            &config,
+            &|_| {},
+        )
+    })
+    .unwrap()
+}
+
+#[test]
+fn any_world_runs_with_a_users_labeller_and_labels() {
+    let report = battery(2, (0, 1));
+    assert_eq!(report.episodes.len(), 24);
+    assert_eq!(report.loops, ["avoid", "approach"]);
+    let labels: Vec<String> = ["fed", "crashed", "timed_out"].iter().map(|s| s.to_string()).collect();
+    let rates = report.label_rates(&labels);
+    let total: f64 = rates.iter().map(|(_, r)| r).sum();
+    assert!((total - 1.0).abs() < 1e-12, "{rates:?}");
+    // The labeller saw the commands: the loops cruise at 2.5 m/s.
+    assert!(report
+        .episodes
+        .iter()
+        .all(|e| (e.outcome.top_speed_m_s - 2.5).abs() < 1e-9));
+    // Every step's driver is recorded.
+    assert!(report.episodes.iter().all(|e| e.selections.len() as u64 == e.steps));
+    let shares: f64 = report.loop_shares().iter().map(|(_, s)| s).sum();
+    assert!((shares - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn results_do_not_depend_on_threads_or_shards() {
+    let whole = battery(2, (0, 1));
+    let single = battery(1, (0, 1));
+    assert_eq!(whole.episodes, single.episodes);
+    let merged = BatteryReport::merge(vec![battery(2, (1, 2)), battery(1, (0, 2))]).unwrap();
+    assert_eq!(merged.episodes, whole.episodes);
+    assert!(
+        BatteryReport::merge(vec![battery(2, (1, 2))]).is_err(),
+        "a missing shard is refused"
+    );
+}
