@@ -134,16 +134,39 @@ impl Bat {
 
     /// The bat flying `spec` with `arbiter`: the cue extractor and loops its `[agent]`
     /// names, at the experiment's step length ([`brooks::spec::RunSpec::dt_s`], the one the
-    /// world moves the body by).
-    pub fn agent(&self, spec: &ExperimentSpec, arbiter: BatArbiter) -> Result<BatAgent, AssemblyError> {
-        let cues = self.cues.make(&spec.agent.cues, &())?;
-        Agent::new(
-            Cochlea::default(),
-            cues,
-            self.loops_of(&spec.agent)?,
-            arbiter,
-            spec.run.dt_s(),
-        )
+    /// world moves the body by). An error names the spec and the key at fault.
+    pub fn agent(&self, spec: &ExperimentSpec, arbiter: BatArbiter) -> Result<BatAgent, BatError> {
+        self.assemble(spec, arbiter).map_err(|(key, source)| BatError::Agent {
+            origin: spec.origin.clone(),
+            key,
+            source,
+        })
+    }
+
+    /// [`Bat::agent`] with the framework's error, as the battery runner's factory wants it.
+    pub(crate) fn agent_for_battery(
+        &self,
+        spec: &ExperimentSpec,
+        choice: &ArbiterChoice,
+    ) -> Result<BatAgent, AssemblyError> {
+        self.assemble(spec, choice.build(&self.arbiters)?)
+            .map_err(|(_, source)| source)
+    }
+
+    /// The assembly, with the spec key each error is about.
+    fn assemble(&self, spec: &ExperimentSpec, arbiter: BatArbiter) -> Result<BatAgent, (&'static str, AssemblyError)> {
+        let cues = self
+            .cues
+            .make(&spec.agent.cues, &())
+            .map_err(|e| ("agent.cues", e.into()))?;
+        let loops = self.loops_of(&spec.agent).map_err(|e| ("agent.loops", e))?;
+        Agent::new(Cochlea::default(), cues, loops, arbiter, spec.run.dt_s()).map_err(|e| {
+            let key = match e {
+                AssemblyError::BadStep(_) | AssemblyError::Step { .. } => "run.call_rate_hz",
+                _ => "agent.loops",
+            };
+            (key, e)
+        })
     }
 
     /// The world of `spec`, its names resolved against the catalog.
@@ -231,7 +254,7 @@ pub fn arbiters() -> ArbiterRegistry {
     let mut r = ArbiterRegistry::new("arbiter");
     let entries: [(&str, &str, MakeArbiter); 6] = [
         (
-            "sen",
+            LEARNED,
             "the learned strategy-selection network of a policy file (--policy)",
             |_, args| {
                 let policy = args.policy.as_ref().ok_or("needs a policy")?;
@@ -281,7 +304,15 @@ pub struct ArbiterChoice {
     args: ArbiterArgs,
 }
 
+/// The arbiter that flies a policy file: the one place that knows it is `sen`.
+const LEARNED: &str = "sen";
+
 impl ArbiterChoice {
+    /// Whether the arbiter called `name` flies a policy (`--policy` applies to it).
+    pub fn takes_policy(name: &str) -> bool {
+        name == LEARNED
+    }
+
     /// `name` from `registry`. A policy selects the SEN (`name` must then be `sen` or absent);
     /// `sen` without a policy flies the committed default; no name and no policy is `rule`.
     pub fn new(
@@ -290,7 +321,8 @@ impl ArbiterChoice {
         policy: Option<&PolicySource>,
     ) -> Result<Self, BatError> {
         let name = match (name, policy) {
-            (None | Some("sen"), Some(_)) | (Some("sen"), None) => "sen",
+            (None, Some(_)) => LEARNED,
+            (Some(n), _) if Self::takes_policy(n) => LEARNED,
             (Some(other), Some(_)) => {
                 return Err(BatError::Invalid(format!(
                     "a policy flies the SEN; it cannot be combined with arbiter `{other}`"
@@ -299,10 +331,10 @@ impl ArbiterChoice {
             (Some(other), None) => other,
             (None, None) => "rule",
         };
-        let policy = match (name, policy) {
-            ("sen", Some(source)) => Some(Arc::new(Policy::load(source)?)),
-            ("sen", None) => Some(Arc::new(Policy::default_policy()?)),
-            _ => None,
+        let policy = match policy {
+            _ if !Self::takes_policy(name) => None,
+            Some(source) => Some(Arc::new(Policy::load(source)?)),
+            None => Some(Arc::new(Policy::default_policy()?)),
         };
         let choice = Self {
             name: name.to_string(),
@@ -382,10 +414,16 @@ mod tests {
         let mut s = spec();
         s.agent.loops.push("dock".into());
         let err = bat.agent(&s, Box::new(RandomChoice)).err().unwrap().to_string();
-        assert_eq!(err, "unknown loop `dock`; registered: approach, avoid");
+        assert_eq!(
+            err,
+            "specs/experiments/box-maze.toml: key `agent.loops`: cannot assemble the agent: unknown loop `dock`; registered: approach, avoid"
+        );
         s.agent.cues = "spectral".into();
         let err = bat.agent(&s, Box::new(RandomChoice)).err().unwrap().to_string();
-        assert_eq!(err, "unknown cue extractor `spectral`; registered: echo");
+        assert_eq!(
+            err,
+            "specs/experiments/box-maze.toml: key `agent.cues`: cannot assemble the agent: unknown cue extractor `spectral`; registered: echo"
+        );
     }
 
     #[test]

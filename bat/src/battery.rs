@@ -4,8 +4,11 @@
 
 use crate::assembly::{ArbiterChoice, Bat};
 use crate::BatError;
-use brooks::battery::{run_battery, BatteryConfig, BatteryReport};
+use brooks::battery::{run_battery, BatteryConfig, BatteryReport, Labeller};
+use brooks::BinauralEnvelope;
+use brooks_behaviors::EchoCues;
 use brooks_worlds::echo_bank::EchoBank;
+use brooks_worlds::echo_vr::EchoInfo;
 use brooks_worlds::experiment::ExperimentSpec;
 use brooks_worlds::outcome::ForagingEpisode;
 use std::sync::Arc;
@@ -44,12 +47,32 @@ impl Bat {
         config: &BatteryConfig,
         progress: &(dyn Fn(u64) + Sync),
     ) -> Result<ForagingReport, BatError> {
-        let world = self.world_of(spec)?;
         let labeller = self.labeller(spec)?;
+        self.battery_labelled(spec, bank, choice, config, || labeller.clone(), progress)
+    }
+
+    /// Fly `spec` with `choice`, labelling every episode with a labeller of the caller's
+    /// (one per thread, from `make_labeller`): a task with outcomes of its own runs on the
+    /// bat's assembly and the framework's runner, keeping what its labeller keeps.
+    pub fn battery_labelled<L>(
+        &self,
+        spec: &ExperimentSpec,
+        bank: Arc<EchoBank>,
+        choice: &ArbiterChoice,
+        config: &BatteryConfig,
+        make_labeller: impl Fn() -> L + Sync,
+        progress: &(dyn Fn(u64) + Sync),
+    ) -> Result<BatteryReport<L::Outcome>, BatError>
+    where
+        L: Labeller<BinauralEnvelope, EchoCues, EchoInfo>,
+    {
+        let world = self.world_of(spec)?;
+        // Assemble one agent first, so that an error names the spec and its key.
+        self.agent(spec, choice.build(&self.arbiters)?)?;
         Ok(run_battery(
             || self.echo_vr(spec, &world, bank.clone()),
-            || self.agent(spec, choice.build(&self.arbiters)?),
-            || labeller.clone(),
+            || self.agent_for_battery(spec, choice),
+            make_labeller,
             config,
             progress,
         )?)

@@ -18,6 +18,13 @@ pub enum BatError {
     Policy { path: String, source: PolicyError },
     #[error(transparent)]
     Assembly(#[from] AssemblyError),
+    /// The agent an experiment describes cannot be assembled.
+    #[error("{origin}: key `{key}`: cannot assemble the agent: {source}")]
+    Agent {
+        origin: String,
+        key: &'static str,
+        source: AssemblyError,
+    },
     #[error(transparent)]
     Battery(#[from] BatteryError),
     #[error("{}: {source}", path.display())]

@@ -51,7 +51,7 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
         .arbiters
         .iter()
         .map(|name| {
-            let policy = (name == "sen").then_some(policy.as_ref()).flatten();
+            let policy = policy.as_ref().filter(|_| ArbiterChoice::takes_policy(name));
             ArbiterChoice::new(registry, Some(name), policy)
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -63,9 +63,10 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
         "{}: {} episodes per arbiter, seed {} (the same episodes for every arbiter)\n",
         spec.name, config.episodes, args.seed
     );
-    let _ = writeln!(table, "| arbiter | {} | s |", columns.join(" | "));
-    let _ = writeln!(table, "| --- |{} ---: |", " ---: |".repeat(columns.len()));
+    let _ = writeln!(table, "| arbiter | {} | loops driving (%) | s |", columns.join(" | "));
+    let _ = writeln!(table, "| --- |{} --- | ---: |", " ---: |".repeat(columns.len()));
     let mut all = serde_json::Map::new();
+    let mut shares_by_arbiter = serde_json::Map::new();
     for choice in &choices {
         let t0 = Instant::now();
         let report = bat.battery(&spec, bank.clone(), choice, &config)?;
@@ -74,14 +75,24 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
             .iter()
             .map(|c| format!("{:.1}", 100.0 * rates.get(c).unwrap_or(0.0)))
             .collect();
+        // Every loop of the agent, in its order, with the share of steps it drove.
+        let shares = report.loop_shares();
+        let driving: Vec<String> = shares
+            .iter()
+            .map(|(name, share)| format!("{name} {:.1}", 100.0 * share))
+            .collect();
         let _ = writeln!(
             table,
-            "| {} | {} | {:.1} |",
+            "| {} | {} | {} | {:.1} |",
             choice.name(),
             cells.join(" | "),
+            driving.join(", "),
             t0.elapsed().as_secs_f64()
         );
         all.insert(choice.name().to_string(), json!(rates));
+        let shares: serde_json::Map<String, serde_json::Value> =
+            shares.into_iter().map(|(name, share)| (name, json!(share))).collect();
+        shares_by_arbiter.insert(choice.name().to_string(), shares.into());
     }
     print!("{table}");
     if let Some(path) = &args.out {
@@ -90,7 +101,12 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     if args.json {
         println!(
             "{}",
-            json!({ "experiment": spec.name, "episodes": config.episodes, "arbiters": all })
+            json!({
+                "experiment": spec.name,
+                "episodes": config.episodes,
+                "arbiters": all,
+                "loop_shares": shares_by_arbiter,
+            })
         );
     }
     Ok(())

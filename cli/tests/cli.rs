@@ -211,3 +211,123 @@ fn relaxed_success_counts_the_contacts_the_environment_rewarded() {
         "{rates}, {contacts} contacts"
     );
 }
+
+/// The box-maze spec with `edit` applied, written as `name` in `dir`.
+fn edited_spec(dir: &std::path::Path, name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
+    let spec = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments/box-maze.toml");
+    let text = edit(std::fs::read_to_string(spec).unwrap());
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// An inline arena in place of the named box.
+fn inline_arena(objects: &str) -> impl Fn(String) -> String + '_ {
+    move |text| {
+        let text = text.replace("arena = \"box\"\n", "");
+        format!("{text}\n[arena]\nname = \"mine\"\n{objects}")
+    }
+}
+
+#[test]
+fn bad_experiments_name_the_file_key_and_reason_and_never_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let point =
+        |class: &str, at: &str| format!("[[arena.objects]]\nkind = \"point\"\nclass = \"{class}\"\nat = {at}\n");
+    let cases: Vec<(&str, std::path::PathBuf, Vec<&str>)> = vec![
+        (
+            "unknown class",
+            edited_spec(dir.path(), "flower.toml", inline_arena(&point("flower", "[1.0, 2.0]"))),
+            vec![
+                "flower.toml",
+                "arena.objects[0].class",
+                "unknown object class `flower`",
+                "pole, plant",
+            ],
+        ),
+        (
+            "malformed object",
+            edited_spec(
+                dir.path(),
+                "malformed.toml",
+                inline_arena("[[arena.objects]]\nkind = \"line\"\nclass = \"plant\"\nfrom = [1.0]\n"),
+            ),
+            vec!["malformed.toml", "arena.objects"],
+        ),
+        (
+            "no objects",
+            edited_spec(dir.path(), "empty.toml", inline_arena("objects = []\n")),
+            vec!["empty.toml", "arena.objects", "at least one object"],
+        ),
+        (
+            "objects inside one another",
+            edited_spec(
+                dir.path(),
+                "overlap.toml",
+                inline_arena(&(point("plant", "[1.0, 2.0]") + &point("plant", "[1.05, 2.0]"))),
+            ),
+            vec!["overlap.toml", "arena.objects", "object 1", "stands inside object 0"],
+        ),
+        (
+            "unknown arena",
+            edited_spec(dir.path(), "arena.toml", |t| {
+                t.replace("arena = \"box\"", "arena = \"boxx\"")
+            }),
+            vec!["arena.toml", "`arena`", "unknown arena `boxx`", "box, donut"],
+        ),
+        (
+            "unknown target class",
+            edited_spec(dir.path(), "target.toml", |t| {
+                t.replace("class = \"pole\"", "class = \"flower\"")
+            }),
+            vec!["target.toml", "task.target.class", "unknown object class `flower`"],
+        ),
+        (
+            "unknown loop",
+            edited_spec(dir.path(), "loop.toml", |t| {
+                t.replace("loops = [\"avoid\", \"approach\"]", "loops = [\"avoid\", \"dock\"]")
+            }),
+            vec!["loop.toml", "agent.loops", "unknown loop `dock`", "approach, avoid"],
+        ),
+        (
+            "a call rate the loops cannot run at",
+            edited_spec(dir.path(), "rate.toml", |t| {
+                t.replace("call_rate_hz = 50.0", "call_rate_hz = 25.0")
+            }),
+            vec![
+                "rate.toml",
+                "run.call_rate_hz",
+                "loop `avoid` cannot run at steps of 0.04 s",
+            ],
+        ),
+    ];
+    for (what, path, expected) in cases {
+        let out = brooks()
+            .args(["run", path.to_str().unwrap(), "--arbiter", "rule", "--episodes", "1"])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{what}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{what}: {stderr}");
+        for needle in expected {
+            assert!(stderr.contains(needle), "{what}: `{needle}` not in {stderr}");
+        }
+    }
+    // A policy whose actions are not the agent's loops (the same loops, reordered).
+    let swapped = edited_spec(dir.path(), "swapped.toml", |t| {
+        t.replace("loops = [\"avoid\", \"approach\"]", "loops = [\"approach\", \"avoid\"]")
+    });
+    let out = brooks()
+        .args(["run", swapped.to_str().unwrap(), "--arbiter", "sen", "--episodes", "1"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("swapped.toml")
+            && stderr.contains("agent.loops")
+            && stderr.contains("builtin:sen-default")
+            && stderr.contains("[\"avoid\", \"approach\"]"),
+        "{stderr}"
+    );
+}

@@ -402,11 +402,13 @@ impl Arena {
 fn read_coordinates(path: &Path) -> Result<Vec<(usize, Placed)>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut out = Vec::new();
+    let mut first_row = true;
     for (n, line) in text.lines().enumerate() {
         let line = line.trim();
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
+        let header_allowed = std::mem::replace(&mut first_row, false);
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         let number = |s: &str| s.parse::<f64>().ok().filter(|v| v.is_finite());
         match (
@@ -424,8 +426,9 @@ fn read_coordinates(path: &Path) -> Result<Vec<(usize, Placed)>, String> {
                     };
                 out.push((n + 1, ([x, y], class.unwrap_or_default(), orientation)));
             }
-            // A header line (non-numeric first row) is skipped; a later one is an error.
-            _ if out.is_empty() && n == 0 => {}
+            // A header (a non-numeric first row, after any comments) is skipped; a later
+            // non-numeric row is an error.
+            _ if header_allowed => {}
             _ => {
                 return Err(format!(
                     "{}:{}: expected `x_m,y_m[,class[,orientation_deg]]`, got `{line}`",
@@ -833,7 +836,7 @@ at = [2.0, 0.0]
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(
             dir.path().join("plants.csv"),
-            "x_m,y_m,class\n1.0,2.0\n3.0,4.0,pole\n# done\n",
+            "# two objects\nx_m,y_m,class\n1.0,2.0\n3.0,4.0,pole\n# done\n",
         )
         .unwrap();
         let spec = ArenaSpec::parse(

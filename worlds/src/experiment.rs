@@ -283,6 +283,19 @@ impl ExperimentSpec {
             .arena
             .build(&catalog.arenas, &catalog.classes, self.dir.as_deref(), &self.origin)?;
         let task = Task::resolve(&self.task, &catalog.classes, &self.origin)?;
+        let drawn = matches!(
+            task.target.as_ref().map(|t| &t.placement),
+            Some(Placement::Areas(_) | Placement::Regions)
+        );
+        if drawn && arena.food_regions.is_empty() {
+            return Err(SpecError::Invalid {
+                file: self.origin.clone(),
+                problems: vec![Problem {
+                    key: "task.target.placement".into(),
+                    reason: "draws the target from the arena's food regions, and the arena has none".into(),
+                }],
+            });
+        }
         Ok(World { arena, task })
     }
 }

@@ -43,6 +43,9 @@ pub enum Placement {
     Areas(Vec<FoodArea>),
     /// Always here (the heat-map protocol: food at (6, 1)).
     Fixed([f64; 2]),
+    /// Anywhere in the arena's food regions, drawn by their weights (`placement =
+    /// "regions"`): the placement of an arena of one's own.
+    Regions,
 }
 
 /// What touching an object does (§5.5: the single nearest object within its class's contact
@@ -122,6 +125,7 @@ impl Validate for TaskSpec {
                     Placement::Fixed([x, y]) => v.require("placement.fixed", x.is_finite() && y.is_finite(), || {
                         "must be finite".into()
                     }),
+                    Placement::Regions => {}
                 }
             });
         }
@@ -141,6 +145,8 @@ impl Placement {
     pub fn position(&self, arena: &Arena, level: u32, rng: &mut Rng) -> (f64, f64) {
         match self {
             Placement::Fixed([x, y]) => (*x, *y),
+            // An arena without regions is refused when the world is built.
+            Placement::Regions => arena.draw_food_candidate(rng).unwrap_or_default(),
             Placement::Areas(areas) => {
                 let Some(area) = areas.get(level as usize % areas.len().max(1)) else {
                     return (0.0, 0.0);

@@ -99,6 +99,21 @@ fn targets_are_placed_in_the_arenas_food_regions_by_area() {
         let r = x.hypot(y);
         assert!((6.0..7.0).contains(&r) && y > 0.0 && y.atan2(x) < 30f64.to_radians());
     }
+    // `regions`: anywhere in the regions, by their weights (box: north and south 520 each,
+    // east and west 400 each, of 1840).
+    let (mut north, n) = (0, 4000);
+    for _ in 0..n {
+        let (x, y) = Placement::Regions.position(&boxed, 0, &mut rng);
+        let in_band = |v: f64| (5.0..6.0).contains(&v.abs());
+        assert!(in_band(x) || in_band(y), "({x}, {y})");
+        // The north band away from the corners, where no other region reaches.
+        north += usize::from((5.0..6.0).contains(&y) && x.abs() < 5.0);
+    }
+    let expected = n as f64 * 520.0 / 1840.0 * 10.0 / 12.0;
+    assert!(
+        (north as f64 - expected).abs() < 4.0 * expected.sqrt(),
+        "{north} of {n}"
+    );
 }
 
 /// A bush: a class of a user's, with its own echo model (one broad reflector) and a table
@@ -159,6 +174,20 @@ fn a_users_class_and_inline_arena_fly_without_editing_the_library() {
     let spec = ExperimentSpec::parse(&text, "bush.toml").unwrap();
     let world = spec.world(&catalog).unwrap();
     assert_eq!(world.arena.objects.len(), 3);
+    // A target drawn from the regions of an arena that has none is refused by key.
+    let bare = text.replace(
+        ", food_regions = [{ kind = \"rectangle\", x_m = [5.0, 6.0], y_m = [0.0, 1.0], weight = 1 }]",
+        "",
+    );
+    let err = ExperimentSpec::parse(&bare, "bush.toml")
+        .unwrap()
+        .world(&catalog)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("bush.toml") && err.contains("task.target.placement") && err.contains("has none"),
+        "{err}"
+    );
     let bank = Arc::new(EchoBank::new(
         catalog.classes.clone(),
         Box::new(ProceduralSource::new(ProceduralConfig::default())),
