@@ -64,8 +64,11 @@ pub struct EpisodeFigure {
     pub right: Vec<Vec<f64>>,
     /// Q_approach − Q_avoid per step.
     pub q_difference: Vec<Option<f64>>,
-    /// Whether the approach loop drove at each step.
-    pub approach: Vec<bool>,
+    /// The agent's loops, in order.
+    pub loops: Vec<String>,
+    /// The loop (index into `loops`) that drove at each step; `None` after fusion. Every loop
+    /// but the first (the bat's default, avoid) is shaded in a colour of its own.
+    pub driver: Vec<Option<usize>>,
 }
 
 /// Average return versus iteration, with the paper's anchor points and the phase starts.
@@ -170,7 +173,7 @@ pub fn episode(stem: &Path, figure: &EpisodeFigure) -> Result<Vec<PathBuf>, Figu
         .len()
         .max(figure.right.len())
         .max(figure.q_difference.len())
-        .max(figure.approach.len());
+        .max(figure.driver.len());
     let bins = figure.left.iter().chain(&figure.right).map(Vec::len).max().unwrap_or(0);
     let all = figure.left.iter().chain(&figure.right).flatten().copied();
     let scale = bounds(all).map_or((0.0, 1.0), |(lo, hi)| usable(lo.min(0.0), hi));
@@ -193,7 +196,8 @@ pub fn episode(stem: &Path, figure: &EpisodeFigure) -> Result<Vec<PathBuf>, Figu
             .map(|v| v.filter(|v| plottable(*v)))
             .collect(),
         q_range: q,
-        approach: figure.approach.clone(),
+        loops: figure.loops.clone(),
+        driver: figure.driver.clone(),
     };
     render(stem, EPISODE_SIZE, &prepared)
 }
@@ -335,7 +339,20 @@ fn draw_and_present<DB: DrawingBackend>(root: &Area<DB>, figure: &impl Figure) -
 
 const BROOKS: RGBColor = RGBColor(31, 119, 180);
 const PAPER: RGBColor = RGBColor(255, 127, 14);
-const APPROACH: RGBColor = RGBColor(44, 160, 44);
+/// Shades of the loops that drove, from the second loop on (the first is left unshaded):
+/// the bat's approach loop gets the green of the paper's figure.
+const LOOP_SHADES: [RGBColor; 5] = [
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(23, 190, 207),
+    RGBColor(188, 189, 34),
+];
+
+/// The shade of loop `index` (the first loop has none).
+fn loop_shade(index: usize) -> Option<RGBColor> {
+    index.checked_sub(1).map(|i| LOOP_SHADES[i % LOOP_SHADES.len()])
+}
 const GRID: RGBColor = RGBColor(225, 225, 225);
 const GREY: RGBColor = RGBColor(120, 120, 120);
 const DARK: RGBColor = RGBColor(30, 30, 30);
@@ -934,7 +951,8 @@ struct EpisodeDrawing {
     scale: Scale,
     q: Vec<Option<f64>>,
     q_range: (f64, f64),
-    approach: Vec<bool>,
+    loops: Vec<String>,
+    driver: Vec<Option<usize>>,
 }
 
 /// Width kept free at the right of every panel (colour bar), so the step axes line up.
@@ -1012,14 +1030,21 @@ impl EpisodeDrawing {
 
     fn q_panel<DB: DrawingBackend>(&self, root: &Area<DB>, panel: &Area<DB>) -> Drawn<DB> {
         let (legend_row, rest) = panel.split_vertically(34);
-        legend(
-            &legend_row,
-            &[
-                (Swatch::Line(BROOKS), "Q_approach − Q_avoid"),
-                (Swatch::Band(APPROACH), "approach loop drove"),
-                (Swatch::Dashed(GREY), "±0.5"),
-            ],
-        )?;
+        let driving: Vec<(usize, String)> = self
+            .loops
+            .iter()
+            .enumerate()
+            .skip(1)
+            .map(|(i, name)| (i, format!("{name} loop drove")))
+            .collect();
+        let mut entries = vec![(Swatch::Line(BROOKS), "Q_approach − Q_avoid")];
+        entries.extend(
+            driving
+                .iter()
+                .filter_map(|(i, label)| Some((Swatch::Band(loop_shade(*i)?), label.as_str()))),
+        );
+        entries.push((Swatch::Dashed(GREY), "±0.5"));
+        legend(&legend_row, &entries)?;
         let (w, _) = rest.dim_in_pixel();
         let (area, _) = rest.split_horizontally(w.saturating_sub(PANEL_RIGHT));
         let (s0, s1) = self.step_range();
@@ -1047,20 +1072,23 @@ impl EpisodeDrawing {
             .axis_desc_style(font(17.0))
             .draw()?;
 
-        // Shade the runs of steps where the approach loop drove.
+        // Shade the runs of steps each loop but the first drove, in its colour.
         let mut bands = Vec::new();
-        let mut start = None;
-        for s in 0..=self.approach.len() {
-            let on = self.approach.get(s).copied().unwrap_or(false);
-            match (on, start) {
-                (true, None) => start = Some(s),
-                (false, Some(first)) => {
-                    #[allow(clippy::cast_precision_loss)]
-                    let (a, b) = (first as f64 - 0.5, s as f64 - 0.5);
-                    bands.push(Rectangle::new([(a, q0), (b, q1)], APPROACH.mix(0.3).filled()));
-                    start = None;
+        let mut run: Option<(usize, usize)> = None; // (first step, loop)
+        for s in 0..=self.driver.len() {
+            let driving = self.driver.get(s).copied().flatten();
+            if let Some((first, l)) = run {
+                if driving != Some(l) {
+                    if let Some(shade) = loop_shade(l) {
+                        #[allow(clippy::cast_precision_loss)]
+                        let (a, b) = (first as f64 - 0.5, s as f64 - 0.5);
+                        bands.push(Rectangle::new([(a, q0), (b, q1)], shade.mix(0.3).filled()));
+                    }
+                    run = None;
                 }
-                _ => {}
+            }
+            if run.is_none() {
+                run = driving.map(|l| (s, l));
             }
         }
         chart.draw_series(bands)?;
@@ -1100,7 +1128,7 @@ impl EpisodeDrawing {
             [(s0, q0), (s1, q1)],
             DARK.stroke_width(1),
         )))?;
-        if self.q.iter().all(Option::is_none) && !self.approach.iter().any(|&a| a) {
+        if self.q.iter().all(Option::is_none) && !self.driver.iter().flatten().any(|&l| l > 0) {
             no_data(root, chart.plotting_area().get_pixel_range())?;
         }
         Ok(())

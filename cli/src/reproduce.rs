@@ -318,17 +318,21 @@ fn approach_index(loops: &[String]) -> Option<usize> {
     loops.iter().position(|l| l == "approach")
 }
 
-/// Fig. 8: where the approach loop drove, and where the SEN was confident
-/// (|Q_approach − Q_avoid| > 0.5).
+/// A heat map's cells: a fraction per cell, `None` where the bat never was.
+type Fractions = Vec<Vec<Option<f64>>>;
+
+/// Fig. 8: where each loop drove (the paper shows the approach loop), and where the SEN was
+/// confident (|Q_approach − Q_avoid| > 0.5).
 fn heat_maps(dir: &Path, report: &ForagingReport, bat: &Bat) -> Result<(), Box<dyn Error>> {
     let episodes = &report.episodes;
     let approach_loop = approach_index(&report.loops);
     let avoid_loop = report.loops.iter().position(|l| l == "avoid");
     let (lo, hi, cell) = (-7.5f64, 7.5f64, 0.25f64);
     let n = ((hi - lo) / cell).round() as usize;
-    let mut steps = vec![vec![0u32; n]; n];
-    let mut approach = vec![vec![0u32; n]; n];
-    let mut confident = vec![vec![0u32; n]; n];
+    let grid = || vec![vec![0u32; n]; n];
+    let mut steps = grid();
+    let mut drove: Vec<Vec<Vec<u32>>> = report.loops.iter().map(|_| grid()).collect();
+    let mut confident = grid();
     for e in episodes {
         for (t, sample) in e.outcome.track.iter().enumerate() {
             let (ix, iy) = (
@@ -340,8 +344,8 @@ fn heat_maps(dir: &Path, report: &ForagingReport, bat: &Bat) -> Result<(), Box<d
             }
             let (ix, iy) = (ix as usize, iy as usize);
             steps[iy][ix] += 1;
-            if approach_loop.is_some_and(|a| e.selections.get(t) == Some(&(a as u8))) {
-                approach[iy][ix] += 1;
+            if let Some(counts) = e.selections.get(t).and_then(|&l| drove.get_mut(usize::from(l))) {
+                counts[iy][ix] += 1;
             }
             let confident_here = e.scores_at(t).zip(approach_loop.zip(avoid_loop)).is_some_and(
                 |(q, (ap, av))| matches!((q.get(ap), q.get(av)), (Some(a), Some(b)) if (a - b).abs() > 0.5),
@@ -351,7 +355,7 @@ fn heat_maps(dir: &Path, report: &ForagingReport, bat: &Bat) -> Result<(), Box<d
             }
         }
     }
-    let fraction = |counts: &Vec<Vec<u32>>| -> Vec<Vec<Option<f64>>> {
+    let fraction = |counts: &Vec<Vec<u32>>| -> Fractions {
         counts
             .iter()
             .zip(&steps)
@@ -371,20 +375,29 @@ fn heat_maps(dir: &Path, report: &ForagingReport, bat: &Bat) -> Result<(), Box<d
         .map(|p| (p.position.x, p.position.y))
         .collect();
     let marks = vec![(0.0, -5.5, "start".to_string()), (6.0, 1.0, "food".to_string())];
-    for (stem, title, values, label) in [
-        (
-            "heat-map-approach",
-            "Where the approach loop drove (fraction of steps)",
-            fraction(&approach),
-            "approach",
-        ),
-        (
-            "heat-map-confident",
-            "Where |Q_approach − Q_avoid| > 0.5 (fraction of steps)",
+    // (file stem, title, fractions, colour-bar label)
+    let mut maps: Vec<(String, String, Fractions, String)> = report
+        .loops
+        .iter()
+        .zip(&drove)
+        .map(|(name, counts)| {
+            (
+                format!("heat-map-{name}"),
+                format!("Where the {name} loop drove (fraction of steps)"),
+                fraction(counts),
+                name.clone(),
+            )
+        })
+        .collect();
+    if approach_loop.is_some() && avoid_loop.is_some() {
+        maps.push((
+            "heat-map-confident".into(),
+            "Where |Q_approach − Q_avoid| > 0.5 (fraction of steps)".into(),
             fraction(&confident),
-            "confident",
-        ),
-    ] {
+            "confident".into(),
+        ));
+    }
+    for (stem, title, values, label) in maps {
         figures::heat_map(
             &dir.join(stem),
             &HeatMap {
@@ -394,7 +407,7 @@ fn heat_maps(dir: &Path, report: &ForagingReport, bat: &Bat) -> Result<(), Box<d
                 cell_m: cell,
                 values,
                 value_range: (0.0, 1.0),
-                colour_label: label.to_string(),
+                colour_label: label,
                 plants: plants.clone(),
                 marks: marks.clone(),
             },
@@ -423,7 +436,8 @@ fn example_episode(
         left: Vec::new(),
         right: Vec::new(),
         q_difference: Vec::new(),
-        approach: Vec::new(),
+        loops: Vec::new(),
+        driver: Vec::new(),
     };
     for line in traces.lines() {
         let Ok(parsed) = serde_json::from_str::<TraceLine>(line) else {
@@ -436,6 +450,7 @@ fn example_episode(
                 avoid_loop = h.loops.iter().position(|l| l == "avoid");
                 if chosen.is_none() && (successes.contains(&h.episode) || successes.is_empty()) {
                     chosen = Some(h.episode);
+                    figure.loops = h.loops.clone();
                 }
             }
             TraceLine::Step(step) if current.is_some() && current == chosen => {
@@ -456,8 +471,10 @@ fn example_episode(
                 figure
                     .q_difference
                     .push(q(approach_loop).zip(q(avoid_loop)).map(|(a, b)| a - b));
-                figure.approach.push(
-                    approach_loop.is_some_and(|a| step["decision"]["choice"]["select"].as_u64() == Some(a as u64)),
+                figure.driver.push(
+                    step["decision"]["choice"]["select"]
+                        .as_u64()
+                        .and_then(|l| usize::try_from(l).ok()),
                 );
             }
             TraceLine::End(_) if current.is_some() && current == chosen && !figure.left.is_empty() => break,

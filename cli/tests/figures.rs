@@ -97,7 +97,11 @@ fn episode_data(steps: usize) -> EpisodeFigure {
                 }
             })
             .collect(),
-        approach: (0..steps).map(|s| (s / 12) % 2 == 0).collect(),
+        loops: vec!["avoid".into(), "approach".into(), "cast".into()],
+        // Runs of 12 steps: avoid, approach, cast, none (fused), avoid, …
+        driver: (0..steps)
+            .map(|s| [Some(0), Some(1), Some(2), None][(s / 12) % 4])
+            .collect(),
     }
 }
 
@@ -255,7 +259,9 @@ fn degenerate_episodes_do_not_panic() {
         left: vec![vec![f64::NAN; 50], vec![], vec![0.0; 3]],
         right: vec![vec![f64::INFINITY, -1.0]],
         q_difference: vec![None, Some(f64::NAN), Some(1e12), Some(f64::MAX), Some(-f64::MAX)],
-        approach: vec![true; 7],
+        // A driver index beyond the loops' names is shaded, not a panic.
+        loops: vec!["avoid".into()],
+        driver: vec![Some(7); 7],
     };
     assert_written(&episode(&stem, &ragged).unwrap(), &stem);
     let stem = dir.path().join("long");

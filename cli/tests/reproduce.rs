@@ -103,6 +103,7 @@ fn reproduce_writes_results_figures_and_traces_and_shards_merge_to_the_same_resu
     assert!(summary["seconds"].is_number());
     for f in [
         "heat-map-approach.png",
+        "heat-map-avoid.svg",
         "heat-map-confident.svg",
         "episode-box-maze.png",
         "episode-box-maze.svg",
@@ -186,4 +187,11 @@ fn compare_runs_the_same_episodes_under_each_arbiter() {
     assert!(text.contains("| oracle |") && text.contains("| fixed:avoid |"));
     let json: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
     assert_eq!(json["arbiters"]["fixed:avoid"]["success"], 0.0);
+    // Every loop is in the table and the JSON: fixed:avoid never lets approach drive.
+    assert!(text.contains("avoid 100.0, approach 0.0"), "{text}");
+    assert_eq!(json["loop_shares"]["fixed:avoid"]["avoid"], 1.0);
+    assert_eq!(json["loop_shares"]["fixed:avoid"]["approach"], 0.0);
+    let oracle = &json["loop_shares"]["oracle"];
+    let total = oracle["avoid"].as_f64().unwrap() + oracle["approach"].as_f64().unwrap();
+    assert!((total - 1.0).abs() < 1e-12, "{oracle}");
 }
