@@ -93,6 +93,49 @@ pub enum Verdict<O> {
 }
 
 /// What every outcome says: its label, one of the names the task declares.
+///
+/// A docking task's outcome; a battery's report counts episodes by its label:
+///
+/// ```
+/// use brooks::battery::{BatteryReport, EpisodeOutcome, EpisodeResult};
+///
+/// enum Docking {
+///     /// Docked, touching the flower at this speed, m/s.
+///     Docked { speed_m_s: f64 },
+///     Crashed,
+/// }
+///
+/// impl EpisodeOutcome for Docking {
+///     fn label(&self) -> &str {
+///         match self {
+///             Docking::Docked { .. } => "docked",
+///             Docking::Crashed => "crashed",
+///         }
+///     }
+/// }
+///
+/// # fn report(outcomes: Vec<Docking>) -> BatteryReport<Docking> {
+/// #     let n = outcomes.len() as u64;
+/// #     let episodes = (0..n).zip(outcomes).map(|(index, outcome)| EpisodeResult {
+/// #         index, seed: index, steps: 1, truncated: false, selections: vec![0],
+/// #         scores: Vec::new(), scores_per_step: 0, outcome,
+/// #     });
+/// #     BatteryReport {
+/// #         name: "dock".into(), attempts: n, reached: n, shard: (0, 1), wanted: n,
+/// #         loops: vec!["dock".into()], episodes: episodes.collect(), traces: Vec::new(),
+/// #     }
+/// # }
+/// let outcomes = vec![
+///     Docking::Docked { speed_m_s: 0.2 },
+///     Docking::Crashed,
+///     Docking::Docked { speed_m_s: 0.4 },
+///     Docking::Docked { speed_m_s: 0.3 },
+/// ];
+/// let labels = ["docked", "crashed", "timed_out"].map(String::from); // the task's declared labels
+/// let rates = report(outcomes).label_rates(&labels);
+/// assert_eq!(rates[0], ("docked".to_string(), 0.75));
+/// assert_eq!(rates[2], ("timed_out".to_string(), 0.0));
+/// ```
 pub trait EpisodeOutcome {
     fn label(&self) -> &str;
 }
@@ -101,6 +144,85 @@ pub trait EpisodeOutcome {
 /// (commands, decisions, the world's info with its contacts) and keeps what it needs; at the
 /// end it gives the episode's outcome. One labeller per worker, reused across episodes (the
 /// `reset` of the sink starts each one).
+///
+/// A labeller that keeps the top speed it saw and has the battery re-draw time-outs:
+///
+/// ```
+/// use brooks::battery::{EpisodeOutcome, Labeller, Verdict};
+/// use brooks::trace::{StepRecord, TraceError};
+/// use brooks::{EpisodeSummary, Event, MotorCommand, TraceSink};
+/// use serde::{Deserialize, Serialize};
+/// # use brooks::trace::EpisodeEnd;
+/// # use brooks::{Decision, Reasons};
+///
+/// #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// struct Run {
+///     label: String,
+///     top_speed_m_s: f64,
+/// }
+///
+/// impl EpisodeOutcome for Run {
+///     fn label(&self) -> &str {
+///         &self.label
+///     }
+/// }
+///
+/// #[derive(Default)]
+/// struct TopSpeed {
+///     top_speed_m_s: f64,
+/// }
+///
+/// // This world's step info is its `Event`; the labeller reads no percept nor cue.
+/// impl TraceSink<(), (), Event> for TopSpeed {
+///     fn reset(&mut self, _episode: u64, _info: &Event) -> Result<(), TraceError> {
+///         self.top_speed_m_s = 0.0;
+///         Ok(())
+///     }
+///     fn record(&mut self, r: &StepRecord<'_, (), (), Event>) -> Result<(), TraceError> {
+///         self.top_speed_m_s = self.top_speed_m_s.max(r.command.linear_m_s);
+///         Ok(())
+///     }
+/// }
+///
+/// impl Labeller<(), (), Event> for TopSpeed {
+///     type Outcome = Run;
+///     fn outcome(&mut self, summary: &EpisodeSummary<Event>) -> Verdict<Run> {
+///         let label = match summary.last_info {
+///             Event::Capture { .. } => "fed",
+///             Event::Collision { .. } => "crashed",
+///             _ if summary.end.truncated => return Verdict::Discard,
+///             _ => "lost",
+///         };
+///         Verdict::Keep(Run { label: label.into(), top_speed_m_s: self.top_speed_m_s })
+///     }
+/// }
+///
+/// # type Record<'a> = StepRecord<'a, (), (), Event>;
+/// # fn record<'a>(decision: &'a Decision, command: MotorCommand, info: &'a Event) -> Record<'a> {
+/// #     let (episode, step, percept, cues, proposals, lifecycle) = (0, 0, None, &(), &[][..], &[][..]);
+/// #     let (reward, terminated, truncated) = (0.0, false, false);
+/// #     StepRecord {
+/// #         episode, step, percept, cues, proposals, decision, command, lifecycle,
+/// #         reward, terminated, truncated, info,
+/// #     }
+/// # }
+/// # fn summary(truncated: bool, last_info: Event) -> EpisodeSummary<Event> {
+/// #     let (episode, steps, total_reward, terminated, lifecycle) = (0, 2, 0.0, !truncated, vec![]);
+/// #     let end = EpisodeEnd { episode, steps, total_reward, terminated, truncated, lifecycle, loop_ending: None };
+/// #     EpisodeSummary { end, last_info }
+/// # }
+/// # fn main() -> Result<(), TraceError> {
+/// # let decision = Decision::select(0, Reasons::default());
+/// let mut labeller = TopSpeed::default();
+/// labeller.reset(0, &Event::Nothing)?;
+/// labeller.record(&record(&decision, MotorCommand::new(2.5, 0.0), &Event::Nothing))?;
+/// labeller.record(&record(&decision, MotorCommand::new(1.0, 0.5), &Event::Capture { object: 0 }))?;
+/// let fed = Run { label: "fed".into(), top_speed_m_s: 2.5 };
+/// assert_eq!(labeller.outcome(&summary(false, Event::Capture { object: 0 })), Verdict::Keep(fed));
+/// assert_eq!(labeller.outcome(&summary(true, Event::TimeLimit)), Verdict::Discard);
+/// # Ok(())
+/// # }
+/// ```
 pub trait Labeller<P, F, I>: TraceSink<P, F, I> {
     type Outcome: EpisodeOutcome + Clone + Debug + Send + Serialize + DeserializeOwned;
     fn outcome(&mut self, summary: &EpisodeSummary<I>) -> Verdict<Self::Outcome>;

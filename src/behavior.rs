@@ -17,7 +17,7 @@ pub struct BehaviorContext<'a> {
     /// The efference copy: the command the body executed at the previous step (the driving
     /// loop's proposal or the fused command; `None` at the first step). A loop that integrates
     /// its own motion (dead reckoning) reads this, not its own last proposal, which another
-    /// loop may have overridden (`specs/semantics.md`, rule 3b).
+    /// loop may have overridden (`specs/semantics.md`, rule 2b).
     pub executed: Option<MotorCommand>,
     /// This loop's own random stream (derived from the episode seed and the loop's name).
     pub rng: &'a mut Rng,
@@ -61,6 +61,41 @@ impl<'a> BehaviorContext<'a> {
 ///
 /// Contract (checked by `testkit::check_behavior`): commands are finite and inside
 /// [`Behavior::bounds`]; equal cue sequences and equal random streams give equal commands.
+///
+/// A bat's approach loop: fly at 2 m/s and turn towards the louder ear, at most 1 rad/s:
+///
+/// ```
+/// use brooks::{Behavior, BehaviorContext, CommandBounds, LoopStatus, MotorCommand, SeedTree};
+/// use std::borrow::Cow;
+///
+/// /// The cue it reads: the interaural intensity difference, dB (> 0: the left ear is louder).
+/// struct Iid {
+///     iid_db: f64,
+/// }
+///
+/// struct Approach;
+///
+/// impl Behavior<Iid> for Approach {
+///     fn propose(&mut self, cues: &Iid, _ctx: &mut BehaviorContext<'_>) -> MotorCommand {
+///         MotorCommand::new(2.0, (0.1 * cues.iid_db).clamp(-1.0, 1.0))
+///     }
+///     fn name(&self) -> Cow<'static, str> {
+///         Cow::Borrowed("approach")
+///     }
+///     fn bounds(&self) -> CommandBounds {
+///         CommandBounds { linear_m_s: (2.0, 2.0), angular_rad_s: (-1.0, 1.0) }
+///     }
+/// }
+///
+/// let mut rng = SeedTree::new(1).rng();
+/// let mut ctx = BehaviorContext::new(0, 0.02, LoopStatus::Inactive, None, &mut rng); // step 0, 20 ms
+/// let mut approach = Approach;
+/// let command = approach.propose(&Iid { iid_db: 25.0 }, &mut ctx);
+/// assert_eq!(command, MotorCommand::new(2.0, 1.0)); // louder left: turn left, saturated
+/// assert!(approach.bounds().contains(&command));
+/// let command = approach.propose(&Iid { iid_db: -5.0 }, &mut ctx);
+/// assert_eq!(command, MotorCommand::new(2.0, -0.5));
+/// ```
 pub trait Behavior<F> {
     fn propose(&mut self, cues: &F, ctx: &mut BehaviorContext<'_>) -> MotorCommand;
 

@@ -13,6 +13,37 @@ use serde::{Deserialize, Serialize};
 
 /// A body turns a command into motion. `reset` is called once per episode, before the first
 /// step, with the body's own random stream (actuation noise is drawn there, never per step).
+///
+/// A robot whose wheels slip by a factor drawn once per episode, in [0.9, 1]:
+///
+/// ```
+/// use brooks::body::rotate_then_translate;
+/// use brooks::{Body, MotorCommand, Pose, Rng, SeedTree};
+/// use rand::Rng as _;
+///
+/// struct Slipping {
+///     /// Executed over commanded forward speed, this episode.
+///     gain: f64,
+/// }
+///
+/// impl Body for Slipping {
+///     fn reset(&mut self, rng: &mut Rng) {
+///         self.gain = rng.gen_range(0.9..=1.0);
+///     }
+///     fn apply(&self, pose: Pose, command: MotorCommand, dt_s: f64) -> Pose {
+///         rotate_then_translate(pose, self.gain * command.linear_m_s, command.angular_rad_s, dt_s)
+///     }
+/// }
+///
+/// let episode = |seed: u64| {
+///     let mut body = Slipping { gain: 1.0 };
+///     body.reset(&mut SeedTree::new(seed).child("body").rng());
+///     body.apply(Pose::new(0.0, 0.0, 0.0), MotorCommand::new(2.0, 0.0), 1.0) // east at 2 m/s for 1 s
+/// };
+/// let end = episode(7);
+/// assert!((1.8..=2.0).contains(&end.x_m()) && end.y_m() == 0.0);
+/// assert_eq!(episode(7), end); // the same seed, the same wheels
+/// ```
 pub trait Body {
     fn reset(&mut self, _rng: &mut Rng) {}
     /// The pose after executing `command` for `dt_s` seconds from `pose`.

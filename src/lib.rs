@@ -3,8 +3,9 @@
 //! Agents made of simple sensorimotor loops plus an arbiter that decides, every step, which
 //! loop drives the body (or how their commands blend). This crate is the framework and
 //! knows nothing of any particular animal; the reference instantiation (the echolocating bat
-//! of Nguyen & Vanderelst, SSCI 2022) lives in `brooks-behaviors`, `brooks-arbiters` and
-//! `brooks-worlds`.
+//! of Nguyen & Vanderelst, SSCI 2022) is assembled in `brooks-bat` from `brooks-behaviors`
+//! (its cues and loops), `brooks-arbiters` (the classic arbiters), `brooks-sen` (the learned
+//! strategy-selection network) and `brooks-worlds` (EchoVR).
 //!
 //! The seams are four traits, in the order data flows through one step:
 //!
@@ -17,8 +18,10 @@
 //!
 //! An [`Agent`] composes them; a world implements the Gymnasium-shaped [`Environment`];
 //! [`run_episode`] drives the two under one [`SeedTree`] and writes a per-step trace to a
-//! [`TraceSink`]. The exact order of operations is `specs/semantics.md`, each rule proved by
-//! a named test.
+//! [`TraceSink`]; [`battery::run_battery`] runs many episodes on all cores and labels them
+//! with a [`battery::Labeller`] of the task's. Open sets (loops, arbiters, cue extractors)
+//! are chosen by name through a [`registry::Registry`]. The exact order of operations is
+//! `specs/semantics.md`, each rule proved by a named test.
 //!
 //! Units are SI and live in names (`_m`, `_m_s`, `_rad_s`, `_db`); [`units`] holds the one
 //! conversion from the paper's per-step units.

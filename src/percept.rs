@@ -39,6 +39,38 @@ impl BinauralEnvelope {
 }
 
 /// A percept that can be flattened into the f32 feature vector a network reads.
+///
+/// A robot's ring of three sonar beams, flattened as `[left, centre, right]` ranges in metres:
+///
+/// ```
+/// use brooks::{BinauralEnvelope, Features};
+///
+/// struct SonarRing {
+///     ranges_m: [f64; 3],
+/// }
+///
+/// impl Features for SonarRing {
+///     fn feature_len(&self) -> usize {
+///         self.ranges_m.len()
+///     }
+///     fn write_features(&self, out: &mut [f32]) {
+///         for (o, r) in out.iter_mut().zip(&self.ranges_m) {
+///             *o = *r as f32;
+///         }
+///     }
+/// }
+///
+/// let ring = SonarRing { ranges_m: [0.5, 2.0, 1.25] };
+/// let mut features = vec![0.0; ring.feature_len()];
+/// ring.write_features(&mut features);
+/// assert_eq!(features, [0.5, 2.0, 1.25]);
+///
+/// // A bat's envelope reads left ear first, then right ear.
+/// let echo = BinauralEnvelope { left: vec![0.5, 0.25], right: vec![1.0, 0.0] };
+/// let mut features = vec![0.0; echo.feature_len()];
+/// echo.write_features(&mut features);
+/// assert_eq!(features, [0.5, 0.25, 1.0, 0.0]);
+/// ```
 pub trait Features {
     /// Length of the feature vector.
     fn feature_len(&self) -> usize;

@@ -119,6 +119,38 @@ impl Validator {
 }
 
 /// A spec type that can check its values after parsing.
+///
+/// A sonar's spec, whose impossible values are refused by key:
+///
+/// ```
+/// use brooks::spec::{parse, Validate, Validator};
+/// use serde::Deserialize;
+///
+/// #[derive(Debug, Deserialize)]
+/// #[serde(deny_unknown_fields)]
+/// struct SonarSpec {
+///     /// How far it hears, m.
+///     range_m: f64,
+///     /// Half-width of the beam, degrees.
+///     half_angle_deg: f64,
+/// }
+///
+/// impl Validate for SonarSpec {
+///     fn validate(&self, v: &mut Validator) {
+///         v.positive("range_m", self.range_m);
+///         v.within("half_angle_deg", self.half_angle_deg, 0.0, 90.0);
+///     }
+/// }
+///
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// let sonar: SonarSpec = parse("range_m = 2.5\nhalf_angle_deg = 45", "sonar.toml")?;
+/// assert_eq!(sonar.range_m, 2.5);
+/// let err = parse::<SonarSpec>("range_m = -1\nhalf_angle_deg = 45", "sonar.toml").unwrap_err();
+/// assert_eq!(err.problems()[0].key, "range_m");
+/// assert_eq!(err.to_string(), "sonar.toml: key `range_m`: must be a finite number > 0, got -1");
+/// # Ok(())
+/// # }
+/// ```
 pub trait Validate {
     fn validate(&self, v: &mut Validator);
 }

@@ -68,6 +68,47 @@ pub struct EpisodeEnd {
 }
 
 /// Where records go. All methods but `record` default to doing nothing.
+///
+/// A sink that counts the steps each loop drove, in an episode of the toy echo world:
+///
+/// ```
+/// use brooks::trace::{EpisodeEnd, StepRecord, TraceError};
+/// use brooks::{run_episode, Agent, BinauralEnvelope, BoxedBehavior, EpisodeRules, SeedTree, TraceSink};
+/// use brooks_arbiters::RandomChoice;
+/// use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
+/// use brooks_worlds::toy::{IdealEar, ToyInfo, ToySpec, ToyWorld};
+///
+/// #[derive(Default)]
+/// struct Drove {
+///     steps: [u64; 2],
+///     episode_steps: Option<u64>,
+/// }
+///
+/// impl TraceSink<BinauralEnvelope, EchoCues, ToyInfo> for Drove {
+///     fn record(&mut self, r: &StepRecord<'_, BinauralEnvelope, EchoCues, ToyInfo>) -> Result<(), TraceError> {
+///         if let Some(i) = r.decision.selected() {
+///             self.steps[i] += 1;
+///         }
+///         Ok(())
+///     }
+///     fn end_episode(&mut self, end: &EpisodeEnd) -> Result<(), TraceError> {
+///         self.episode_steps = Some(end.steps);
+///         Ok(())
+///     }
+/// }
+///
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
+/// let mut agent = Agent::new(IdealEar, EchoCueExtractor::default(), loops, RandomChoice, ToySpec::STEP_S)?;
+/// let mut world = ToyWorld::new(ToySpec::corridor());
+/// let (mut drove, rules) = (Drove::default(), EpisodeRules::capped(400));
+/// let summary = run_episode(&mut agent, &mut world, 0, SeedTree::new(3), &rules, "demo", &mut drove)?;
+/// // One record per step, each naming the loop that drove; the end once, with the step count.
+/// assert_eq!(drove.episode_steps, Some(summary.end.steps));
+/// assert_eq!(drove.steps.iter().sum::<u64>(), summary.end.steps);
+/// # Ok(())
+/// # }
+/// ```
 pub trait TraceSink<P, F, I> {
     fn begin_episode(&mut self, _header: &EpisodeHeader) -> Result<(), TraceError> {
         Ok(())

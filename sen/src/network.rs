@@ -235,6 +235,34 @@ pub struct OptimizerState {
 
 /// What the trainer needs from a backend. Every method is deterministic: equal inputs and
 /// states give bit-identical outputs, whatever the number of threads.
+///
+/// The native backend, trained towards TD targets, then its target network updated:
+///
+/// ```
+/// use brooks::SeedTree;
+/// use brooks_sen::native::NativeBackend;
+/// use brooks_sen::network::{AdamConfig, Architecture, Backend, Loss, Net, Weights};
+///
+/// let architecture = Architecture { inputs: 2, hidden: vec![8], actions: 2, dueling: false };
+/// let weights = Weights::initial(&architecture, SeedTree::new(1));
+/// let adam = AdamConfig { learning_rate: 1e-2, ..AdamConfig::default() };
+/// let mut backend = NativeBackend::new(weights, adam);
+/// // A batch of two observations (row-major, batch × inputs), the action taken in each, its target.
+/// let observations = [1.0, 0.0, 0.0, 1.0];
+/// let (actions, targets) = ([0, 1], [1.0, -1.0]);
+/// let first = backend.train(&observations, &actions, &targets, Loss::Squared);
+/// let mut loss = first;
+/// for _ in 0..200 {
+///     loss = backend.train(&observations, &actions, &targets, Loss::Squared);
+/// }
+/// assert!(loss < first / 10.0, "mean loss {first} → {loss}");
+/// let mut q = [0.0; 4]; // batch × actions
+/// backend.q_values(Net::Online, &observations, 2, &mut q);
+/// assert!((q[0] - 1.0).abs() < 0.1 && (q[3] + 1.0).abs() < 0.1, "{q:?}"); // Q(s₀, 0), Q(s₁, 1)
+/// assert_ne!(backend.weights(Net::Online), backend.weights(Net::Target)); // only the online one learnt
+/// backend.update_target(1.0); // τ = 1: a hard copy
+/// assert_eq!(backend.weights(Net::Online), backend.weights(Net::Target));
+/// ```
 pub trait Backend: Send {
     fn architecture(&self) -> &Architecture;
     /// Q-values of `batch` observations (row-major, batch × inputs) into `out` (batch × actions).

@@ -30,6 +30,64 @@ pub enum TrainError {
 }
 
 /// An environment the trainer can move through the curriculum.
+///
+/// A corridor of cells whose food lies 2 cells farther each phase (action 1 steps right, 0 left):
+///
+/// ```
+/// use brooks::{EnvError, Environment, Transition};
+/// use brooks_sen::train::Curriculum;
+///
+/// #[derive(Default)]
+/// struct Corridor {
+///     cell: usize,
+///     food: usize,
+///     /// `None` before the first reset; `Some(true)` while an episode runs (no time limit).
+///     running: Option<bool>,
+/// }
+///
+/// impl Environment for Corridor {
+///     type Observation = usize;
+///     type Action = usize;
+///     type Info = ();
+///     fn reset(&mut self, _seed: u64) -> Result<(&usize, ()), EnvError> {
+///         (self.cell, self.running) = (0, Some(true));
+///         Ok((&self.cell, ()))
+///     }
+///     fn step(&mut self, action: &usize) -> Result<Transition<'_, usize, ()>, EnvError> {
+///         match self.running {
+///             None => return Err(EnvError::NotReset),
+///             Some(false) => return Err(EnvError::EpisodeOver),
+///             Some(true) => {}
+///         }
+///         self.cell = if *action == 1 { self.cell + 1 } else { self.cell.saturating_sub(1) };
+///         let terminated = self.cell == self.food;
+///         self.running = Some(!terminated);
+///         let reward = if terminated { 1.0 } else { 0.0 };
+///         Ok(Transition { observation: &self.cell, reward, terminated, truncated: false, info: () })
+///     }
+///     fn observation(&self) -> &usize {
+///         &self.cell
+///     }
+/// }
+///
+/// impl Curriculum for Corridor {
+///     fn set_phase(&mut self, phase: usize) {
+///         self.food = 2 + 2 * phase;
+///     }
+/// }
+///
+/// # fn main() -> Result<(), EnvError> {
+/// let mut world = Corridor::default();
+/// world.set_phase(0);
+/// world.reset(1)?;
+/// world.step(&1)?;
+/// world.set_phase(1); // in the middle of the episode: the food moves now, to cell 4
+/// assert!(!world.step(&1)?.terminated); // cell 2 was the food of phase 0
+/// world.step(&1)?;
+/// assert!(world.step(&1)?.terminated);
+/// # Ok(())
+/// # }
+/// ```
 pub trait Curriculum: Environment<Action = usize> {
     /// Switch to phase `phase`'s task. Takes effect immediately (the reference switches in
     /// the middle of an episode, with no forced reset); start poses apply from the next reset.
@@ -54,6 +112,107 @@ pub struct Evaluation {
 
 /// Hooks for progress display and logs (the trainer itself only uses `tracing`). `Send`,
 /// because the training loop runs on a thread of rayon's pool (see [`Trainer::run`]).
+///
+/// An observer that keeps the trainer's progress and the iterations it was evaluated at:
+///
+/// ```
+/// use brooks_sen::train::{Evaluation, Observer};
+/// # use brooks::{EnvError, Environment, Features, SeedTree, Transition};
+/// # use brooks_sen::config::TrainingSpec;
+/// # use brooks_sen::native::NativeBackend;
+/// # use brooks_sen::network::Weights;
+/// # use brooks_sen::train::{Curriculum, Trainer};
+/// # /// Five cells, one-hot; action 1 steps right; the last cell pays 1; 20 steps at most.
+/// # #[derive(Default)]
+/// # struct Chain { cell: usize, steps: u32, obs: Cells }
+/// # #[derive(Default)]
+/// # struct Cells([f32; 5]);
+/// # impl Features for Cells {
+/// #     fn feature_len(&self) -> usize { 5 }
+/// #     fn write_features(&self, out: &mut [f32]) { out.copy_from_slice(&self.0) }
+/// # }
+/// # impl Chain {
+/// #     fn observe(&mut self) -> &Cells {
+/// #         self.obs = Cells::default();
+/// #         self.obs.0[self.cell] = 1.0;
+/// #         &self.obs
+/// #     }
+/// # }
+/// # impl Environment for Chain {
+/// #     type Observation = Cells;
+/// #     type Action = usize;
+/// #     type Info = ();
+/// #     fn reset(&mut self, _seed: u64) -> Result<(&Cells, ()), EnvError> {
+/// #         (self.cell, self.steps) = (0, 0);
+/// #         Ok((self.observe(), ()))
+/// #     }
+/// #     fn step(&mut self, a: &usize) -> Result<Transition<'_, Cells, ()>, EnvError> {
+/// #         self.cell = if *a == 1 { (self.cell + 1).min(4) } else { self.cell.saturating_sub(1) };
+/// #         self.steps += 1;
+/// #         let terminated = self.cell == 4;
+/// #         let truncated = !terminated && self.steps >= 20;
+/// #         let reward = if terminated { 1.0 } else { 0.0 };
+/// #         Ok(Transition { observation: self.observe(), reward, terminated, truncated, info: () })
+/// #     }
+/// #     fn observation(&self) -> &Cells { &self.obs }
+/// # }
+/// # impl Curriculum for Chain {
+/// #     fn set_phase(&mut self, _phase: usize) {}
+/// # }
+/// # const SPEC: &str = r#"
+/// # name = "chain"
+/// # max_iterations = 1000
+/// # checkpoint_every = 1000
+/// # architecture = { inputs = 5, hidden = [8], actions = 2 }
+/// # [dqn]
+/// # replay_capacity = 1000
+/// # warmup_steps = 50
+/// # batch_size = 16
+/// # gamma = 0.9
+/// # target_period = 1
+/// # target_tau = 1.0
+/// # adam = { learning_rate = 0.001, beta1 = 0.9, beta2 = 0.999, epsilon = 1e-7 }
+/// # exploration = { start = 0.5, end = 0.5, decay_iterations = 0 }
+/// # [evaluation]
+/// # every = 100
+/// # episodes = 2
+/// # stop_above = 100.0
+/// # confirm_episodes = 1
+/// # [[phase]]
+/// # name = "all"
+/// # experiment = "-"
+/// # "#;
+///
+/// #[derive(Default)]
+/// struct Progress {
+///     iterations: u64,
+///     evaluated_at: Vec<u64>,
+/// }
+///
+/// impl Observer for Progress {
+///     fn iteration(&mut self, iteration: u64) {
+///         self.iterations += 1;
+///         assert_eq!(iteration, self.iterations); // the iterations done so far
+///     }
+///     fn evaluation(&mut self, evaluation: &Evaluation) {
+///         assert!(evaluation.average_return.is_finite());
+///         self.evaluated_at.push(evaluation.iteration);
+///     }
+/// }
+///
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// # let spec: TrainingSpec = brooks::spec::parse(SPEC, "chain.toml")?;
+/// # let backend = NativeBackend::new(Weights::initial(&spec.architecture, SeedTree::new(1)), spec.dqn.adam);
+/// # let mut trainer = Trainer::new(spec, SPEC.into(), 1, Chain::default(), Chain::default(), backend);
+/// // A small DQN on a five-cell corridor, evaluated every 100 iterations.
+/// let checkpoints = tempfile::tempdir()?;
+/// let mut progress = Progress::default();
+/// trainer.run(300, checkpoints.path(), &mut progress)?;
+/// assert_eq!(progress.iterations, 300);
+/// assert_eq!(progress.evaluated_at, [100, 200, 300]);
+/// # Ok(())
+/// # }
+/// ```
 pub trait Observer: Send {
     fn iteration(&mut self, _iteration: u64) {}
     fn evaluation(&mut self, _evaluation: &Evaluation) {}

@@ -401,6 +401,39 @@ impl<P, F> Labeller<P, F, EchoInfo> for ForagingLabeller {
 }
 
 /// The rates of a foraging battery, both countings.
+///
+/// Two food contacts, at 12° and at 60° off the heading: the strict and the paper's counts differ:
+///
+/// ```
+/// use brooks::Pose;
+/// use brooks_worlds::outcome::{label, Ending, ForagingEpisode, ForagingRates, LabelRules, TrackSample};
+/// # use brooks::battery::{BatteryReport, EpisodeResult};
+/// # /// A battery's report of these kept episodes.
+/// # fn battery(outcomes: Vec<ForagingEpisode>) -> BatteryReport<ForagingEpisode> {
+/// #     let n = outcomes.len() as u64;
+/// #     let episodes = (0..n).zip(outcomes).map(|(index, outcome)| EpisodeResult {
+/// #         index, seed: index, steps: 1, truncated: false, selections: vec![1],
+/// #         scores: Vec::new(), scores_per_step: 0, outcome,
+/// #     });
+/// #     BatteryReport {
+/// #         name: "box-maze".into(), attempts: n, reached: n, shard: (0, 1), wanted: n,
+/// #         loops: vec!["avoid".into(), "approach".into()], episodes: episodes.collect(), traces: Vec::new(),
+/// #     }
+/// # }
+///
+/// // The last recorded state: up the east tunnel (y > 0), the food 1 m away.
+/// let pose = Pose::new(5.5, 1.0, 1.57);
+/// let track = vec![TrackSample { pose, target_distance_m: 1.0, target_azimuth_deg: 20.0 }];
+/// let contact = |azimuth_deg: f64| {
+///     let ending = Ending::FoodContact { azimuth_deg };
+///     let outcome = label(&LabelRules::MAZE, &track, ending);
+///     ForagingEpisode { outcome, ending, timed_out: false, captures: 1, track: track.clone() }
+/// };
+/// let report = battery(vec![contact(12.0), contact(60.0)]);
+/// assert_eq!(report.rates().success, 0.5); // the test script's 45° cone
+/// assert_eq!(report.rates().miss, 0.5); // the wide contact, labelled by its side
+/// assert_eq!(report.reported_rates().success, 1.0); // both within the rewarded 80°
+/// ```
 pub trait ForagingRates {
     /// Labels counted strictly (the test script's count).
     fn rates(&self) -> Rates;

@@ -49,6 +49,45 @@ pub struct Piece {
 /// How a class's recordings become echoes (§1.4): the rule of the reference code for the pole
 /// and the plant ([`reference`]), a table of windows ([`WindowTable`]) for a new class, or
 /// any rule of a user's.
+///
+/// A class recorded every 0.5 m: take the nearest recording and move its echo's 0.4 m window:
+///
+/// ```
+/// use brooks_worlds::classes::{EchoWindows, Piece};
+/// use brooks_worlds::synthesis::shift::Placement;
+/// use brooks_worlds::synthesis::windows::Window;
+///
+/// /// Recordings at 0.5, 1.0, …, 2.5 m; the echo lies from 0.1 m before to 0.3 m after the object.
+/// struct Nearest;
+///
+/// impl EchoWindows for Nearest {
+///     fn reference_distance(&self, r: f64) -> f64 {
+///         ((r / 0.5).round() * 0.5).clamp(0.5, 2.5)
+///     }
+///     fn pieces(&self, r_ref: f64, r: f64, out: &mut Vec<Piece>) {
+///         out.clear();
+///         for w in self.echo_windows(r_ref) {
+///             let (from, end) = w.samples();
+///             let placement = Placement::shift(w.start_m, r_ref, r, 1.0);
+///             out.push(Piece { from, len: end - from, placement });
+///         }
+///     }
+///     fn echo_windows(&self, r_ref: f64) -> Vec<Window> {
+///         vec![Window { start_m: r_ref - 0.1, end_m: r_ref + 0.3 }]
+///     }
+/// }
+///
+/// let r_ref = Nearest.reference_distance(1.3);
+/// assert_eq!(r_ref, 1.5);
+/// let mut pieces = Vec::new();
+/// Nearest.pieces(r_ref, 1.3, &mut pieces);
+/// let Piece { from, len, placement } = pieces[0];
+/// // Pasted 0.2 m earlier, and louder: 0.4 m less of two-way absorption.
+/// assert!(placement.to < from && placement.gain > 1.0);
+/// // The bank caches only what the pieces may cut (the default `span`).
+/// let (start, end) = Nearest.span(r_ref);
+/// assert!(start <= from && from + len <= end);
+/// ```
 pub trait EchoWindows: Send + Sync {
     /// The reference distance of an object at `r` m: one of the class's recording distances.
     fn reference_distance(&self, r: f64) -> f64;
@@ -71,6 +110,52 @@ pub trait EchoWindows: Send + Sync {
 /// that reach one microphone in one repeat, pushed into the [`Scene`], which renders them
 /// with the emission leak, room clutter, noise, spreading, absorption, the floor path and
 /// the ears' directivity that every class shares.
+///
+/// A bush: one broad reflector at the cell's range and azimuth, heard well above the background:
+///
+/// ```
+/// use brooks_worlds::classes::{ClassId, ClassRegistry, ObjectClass, ProceduralObject, WindowTable};
+/// use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource, Scene};
+/// use brooks_worlds::echo_bank::CellId;
+/// use brooks_worlds::waveform::sample_at_range;
+/// use std::sync::Arc;
+///
+/// struct Bush;
+///
+/// impl ProceduralObject for Bush {
+///     fn reflections(&self, scene: &mut Scene<'_>) {
+///         let ((x, y), _) = scene.axes(); // towards the object, in the head's frame
+///         let d = scene.distance_m();
+///         let rho_m = scene.range_of(d * x, d * y, 0.0); // one-way range to this ear
+///         let azimuth_deg = scene.azimuth_deg();
+///         scene.reflect(rho_m, 30.0, 1.5, 0.0, azimuth_deg, 0.0); // strength at 1 m, ρ^−1.5
+///     }
+/// }
+///
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// let mut classes = ClassRegistry::new();
+/// let bush = classes.register(ObjectClass {
+///     name: "bush".into(),
+///     folder: "bush".into(),
+///     aliases: Vec::new(),
+///     contact_radius_m: 0.3,
+///     body_radius_m: 0.3,
+///     distances_m: vec![1.0],
+///     aspects_deg: vec![0],
+///     windows: Arc::new(WindowTable { windows: Vec::new() }),
+///     model: Arc::new(Bush),
+/// })?;
+/// let source = ProceduralSource::new(ProceduralConfig::default());
+/// let cell = CellId { class: bush, distance_m: 1.0, azimuth_deg: 0, aspect_deg: 0 };
+/// let near_1_m = sample_at_range(0.85)..sample_at_range(1.25);
+/// let energy = |class: ClassId| -> f64 {
+///     let recording = source.recording(classes.class(class), cell, 0, true); // repeat 0, left ear
+///     recording[near_1_m.clone()].iter().map(|v| v * v).sum()
+/// };
+/// assert!(energy(bush) > 10.0 * energy(ClassId::BACKGROUND));
+/// # Ok(())
+/// # }
+/// ```
 pub trait ProceduralObject: Send + Sync {
     fn reflections(&self, scene: &mut Scene<'_>);
 }

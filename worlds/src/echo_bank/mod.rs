@@ -181,6 +181,53 @@ impl CellRecordings {
 }
 
 /// Where recordings come from.
+///
+/// A source of clean clicks at the object's range, two repeats, louder in the ear the object is on:
+///
+/// ```
+/// use brooks_worlds::classes::{reference, ClassRegistry, ObjectClass};
+/// use brooks_worlds::echo_bank::{BankError, BankGrid, CellId, CellRecordings, Ear, EchoBank, EchoSource};
+/// use brooks_worlds::npy::Matrix;
+/// use brooks_worlds::waveform::{sample_at_range, SAMPLES};
+/// use std::sync::Arc;
+///
+/// struct Clicks {
+///     grid: BankGrid,
+/// }
+///
+/// impl EchoSource for Clicks {
+///     fn describe(&self) -> String {
+///         "clicks".into()
+///     }
+///     fn grid(&self) -> &BankGrid {
+///         &self.grid
+///     }
+///     fn recordings(&self, _class: &ObjectClass, cell: CellId) -> Result<CellRecordings, BankError> {
+///         let ear = |gain: f64| {
+///             let mut data = vec![0.0; 2 * SAMPLES]; // 2 repeats × 7000 samples
+///             for row in 0..2 {
+///                 data[row * SAMPLES + sample_at_range(cell.distance_m)] = gain;
+///             }
+///             Matrix { rows: 2, columns: SAMPLES, data }
+///         };
+///         let left = 1.0 + cell.azimuth_deg as f64 / 90.0; // azimuth > 0: on the left
+///         Ok(CellRecordings { left: ear(left), right: ear(2.0 - left) })
+///     }
+/// }
+///
+/// # fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// let mut classes = ClassRegistry::new();
+/// let pole = classes.register(reference::pole())?;
+/// let source = Clicks { grid: BankGrid { azimuths_deg: vec![-30, 0, 30] } };
+/// let bank = EchoBank::new(Arc::new(classes), Box::new(source));
+/// let at = CellId { class: pole, distance_m: 1.0, azimuth_deg: 30, aspect_deg: 0 };
+/// let cell = bank.cell(at)?; // cached: only the samples the pole's windows read
+/// let peak = |ear| cell.row(ear, 1).iter().fold(0.0f32, |m, v| m.max(*v));
+/// assert_eq!((peak(Ear::Left), peak(Ear::Right)), (4.0 / 3.0, 2.0 / 3.0));
+/// assert!(bank.cell(CellId { azimuth_deg: 10, ..at }).is_err()); // not an azimuth of the grid
+/// # Ok(())
+/// # }
+/// ```
 pub trait EchoSource: Send + Sync {
     /// One line for logs and traces (`procedural(seed 1)`, `layout:/data/bank`).
     fn describe(&self) -> String;
