@@ -193,6 +193,35 @@ impl EchoVr {
         self.task = task.clone();
         self.start = *start;
     }
+    /// Replace the arena (its objects and food regions), at once: a world whose objects
+    /// appear, vanish or move during a run (a flower opening, a moving obstacle) calls this
+    /// between steps, and a crate adds objects by editing a clone of [`EchoVr::arena`]. The
+    /// placed target stays where it is, still the last object. An object of a class the echo
+    /// bank does not know is refused and nothing changes.
+    pub fn set_arena(&mut self, arena: Arena) -> Result<(), EnvError> {
+        let known = self.classes.len();
+        if let Some((i, o)) = arena
+            .objects
+            .iter()
+            .enumerate()
+            .find(|(_, o)| o.class.index() >= known)
+        {
+            return Err(EnvError::World(
+                format!(
+                    "arena `{}`: object {i} has class {}, and the bank knows {known} classes",
+                    arena.name,
+                    o.class.index()
+                )
+                .into(),
+            ));
+        }
+        let target = self.target_index().map(|i| self.objects[i]);
+        self.objects.clear();
+        self.objects.extend(arena.objects.iter().copied());
+        self.objects.extend(target);
+        self.arena = arena;
+        Ok(())
+    }
     pub fn objects(&self) -> &[Object] {
         &self.objects
     }

@@ -260,3 +260,45 @@ fn box_and_donut_parse_as_arena_files() {
     }
     let _ = reference::CONTACT_RADIUS_M;
 }
+
+#[test]
+fn a_world_replaces_its_objects_between_steps() {
+    let catalog = catalog();
+    let spec = spec("box-maze");
+    let world = spec.world(&catalog).unwrap();
+    let bank = Arc::new(EchoBank::new(
+        catalog.classes.clone(),
+        Box::new(ProceduralSource::new(ProceduralConfig::default())),
+    ));
+    let mut env = EchoVr::new(&spec, &world, bank);
+    env.reset(3).unwrap();
+    let target = *env.objects().last().unwrap();
+    // One plant 1 m ahead of the bat, in place of the maze: flying straight hits it.
+    let pose = env.pose();
+    let ahead = pose.position + brooks::nalgebra::Vector2::new(pose.heading_rad.cos(), pose.heading_rad.sin());
+    let mut arena = env.arena().clone();
+    arena.objects = vec![brooks_worlds::synthesis::Object {
+        position: ahead,
+        class: common::PLANT,
+        orientation_deg: None,
+    }];
+    env.set_arena(arena.clone()).unwrap();
+    assert_eq!(env.objects().len(), 2);
+    assert_eq!(*env.objects().last().unwrap(), target, "the target stays, last");
+    let mut event = None;
+    for _ in 0..100 {
+        let t = env.step(&MotorCommand::new(1.0, 0.0)).unwrap();
+        if t.terminated || t.truncated {
+            event = Some(t.info.event.clone());
+            break;
+        }
+    }
+    assert_eq!(event, Some(brooks::Event::Collision { object: 0 }));
+    // A class the bank does not know is refused, and nothing changes.
+    env.reset(3).unwrap();
+    let mut bad = arena;
+    bad.objects[0].class = brooks_worlds::classes::ClassId(99);
+    let err = env.set_arena(bad).unwrap_err().to_string();
+    assert!(err.contains("object 0 has class 99"), "{err}");
+    assert_eq!(env.objects().len(), 2);
+}
