@@ -62,6 +62,11 @@ pub fn selected() -> &'static str {
 macro_rules! hot_kernel {
     ($(#[$attr:meta])* $vis:vis fn $($rest:tt)*) => {
         $(#[$attr])*
+        // Never inlined into the caller: where the base target already has a variant's
+        // features (`-C target-cpu=native`), multiversion calls it statically, and a whole
+        // kernel inlined into its caller compiled worse (the cochlea took 78 µs per call
+        // instead of 47 µs on an AVX-512 Xeon).
+        #[inline(never)]
         #[multiversion::multiversion(targets(
             "x86_64+avx+avx2+fma+avx512f+avx512bw+avx512cd+avx512dq+avx512vl",
             "x86_64+avx+avx2+fma",

@@ -3,7 +3,7 @@
 
 use brooks::Sensor;
 use brooks_worlds::cochlea::Cochlea;
-use brooks_worlds::filters::BANDPASS2_20_80K;
+use brooks_worlds::filters::band_pass2_both_ears;
 use brooks_worlds::waveform::{BinauralWaveform, SAMPLES};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 
@@ -44,7 +44,7 @@ fn cochlea(c: &mut Criterion) {
     });
     let mut w = wave.clone();
     c.bench_function("band-pass 2 both ears (6250 samples)", |b| {
-        b.iter(|| BANDPASS2_20_80K.filter_pair(black_box(&mut w.left[..6250]), &mut w.right[..6250]));
+        b.iter(|| band_pass2_both_ears(black_box(&mut w.left[..6250]), &mut w.right[..6250]));
     });
 }
 

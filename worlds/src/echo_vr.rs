@@ -200,12 +200,7 @@ impl EchoVr {
     /// bank does not know is refused and nothing changes.
     pub fn set_arena(&mut self, arena: Arena) -> Result<(), EnvError> {
         let known = self.classes.len();
-        if let Some((i, o)) = arena
-            .objects
-            .iter()
-            .enumerate()
-            .find(|(_, o)| o.class.index() >= known)
-        {
+        if let Some((i, o)) = arena.objects.iter().enumerate().find(|(_, o)| o.class.index() >= known) {
             return Err(EnvError::World(
                 format!(
                     "arena `{}`: object {i} has class {}, and the bank knows {known} classes",

@@ -50,6 +50,15 @@ pub const BANDPASS2_20_80K: Iir<5> = Iir {
     ],
 };
 
+brooks::hot_kernel! {
+    /// [`BANDPASS2_20_80K`] on both ears of a summed echo, in place (§1.5), compiled per
+    /// instruction set and chosen at run time: the form to call from a hot loop (echo
+    /// synthesis does). [`Iir::filter_pair`] itself runs on its caller's instruction set.
+    pub fn band_pass2_both_ears(left: &mut [f64], right: &mut [f64]) {
+        BANDPASS2_20_80K.filter_pair(left, right);
+    }
+}
+
 /// `butter(2, 1e3, 'low', fs=300e3)`: the cochlea's envelope low-pass (§2 step 5).
 pub const LOWPASS2_1K: Iir<3> = Iir {
     b: [0.00010805808154678766, 0.00021611616309357532, 0.00010805808154678766],
@@ -74,7 +83,10 @@ impl<const M: usize> Iir<M> {
 
     /// Filter two signals of equal length in place, in lock-step (both ears at once: the two
     /// independent recurrences share one SIMD register). Always inlined, so that the zero taps
-    /// of a const filter are dropped at compile time.
+    /// of a const filter are dropped at compile time — and so it runs on its caller's
+    /// instruction set: without FMA, `mul_add` is a library call per tap. Call it inside a
+    /// [`brooks::hot_kernel!`] (as [`band_pass2_both_ears`] does) for full speed in a build
+    /// without `-C target-cpu` flags.
     #[inline(always)]
     pub fn filter_pair(&self, left: &mut [f64], right: &mut [f64]) {
         let mut state = PairState::<M>::default();

@@ -15,7 +15,7 @@ pub mod windows;
 
 use crate::classes::Piece;
 use crate::echo_bank::{BankError, CachedCell, CellId, Ear, EchoBank};
-use crate::filters::BANDPASS2_20_80K;
+use crate::filters::band_pass2_both_ears;
 use crate::noise::GaussianNoise;
 use crate::waveform::{BinauralWaveform, SAMPLES};
 use brooks::{Pose, Rng};
@@ -116,7 +116,7 @@ impl EchoSynth {
             Self::add_object(&self.bank, &mut self.spreading, &mut self.pieces, seen, rng, out)?;
         }
         self.add_artificial_background(rng, out)?;
-        band_pass_summed(&mut out.left[..n], &mut out.right[..n]);
+        band_pass2_both_ears(&mut out.left[..n], &mut out.right[..n]);
         Ok(())
     }
 
@@ -285,14 +285,6 @@ brooks::hot_kernel! {
     }
 }
 
-brooks::hot_kernel! {
-    /// The 20–80 kHz band-pass of the summed echo (§1.5) on both ears, compiled per
-    /// instruction set.
-    fn band_pass_summed(left: &mut [f64], right: &mut [f64]) {
-        BANDPASS2_20_80K.filter_pair(left, right);
-    }
-}
-
 /// One azimuth neighbour of an object: its reference cell, a background cell, the repeats
 /// drawn from them, and its interpolation weight.
 struct Reference<'a> {
@@ -306,6 +298,7 @@ struct Reference<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::filters::BANDPASS2_20_80K;
 
     /// The pastes and the band-pass run on the instruction set chosen at run time; this test
     /// binary is built for the portable baseline, so the loops here are the portable
@@ -335,7 +328,7 @@ mod tests {
             b1.iter().map(|v| *v as f64).collect(),
         );
         let (mut l2, mut r2) = (l.clone(), r.clone());
-        band_pass_summed(&mut l, &mut r);
+        band_pass2_both_ears(&mut l, &mut r);
         BANDPASS2_20_80K.filter_pair(&mut l2, &mut r2);
         assert_eq!((bits(&l), bits(&r)), (bits(&l2), bits(&r2)));
     }
