@@ -234,10 +234,12 @@ fn bad_experiments_name_the_file_key_and_reason_and_never_panic() {
     let dir = tempfile::tempdir().unwrap();
     let point =
         |class: &str, at: &str| format!("[[arena.objects]]\nkind = \"point\"\nclass = \"{class}\"\nat = {at}\n");
-    let cases: Vec<(&str, std::path::PathBuf, Vec<&str>)> = vec![
+    // (what, spec, arbiter, what stderr must say)
+    let cases: Vec<(&str, std::path::PathBuf, &str, Vec<&str>)> = vec![
         (
             "unknown class",
             edited_spec(dir.path(), "flower.toml", inline_arena(&point("flower", "[1.0, 2.0]"))),
+            "rule",
             vec![
                 "flower.toml",
                 "arena.objects[0].class",
@@ -252,11 +254,13 @@ fn bad_experiments_name_the_file_key_and_reason_and_never_panic() {
                 "malformed.toml",
                 inline_arena("[[arena.objects]]\nkind = \"line\"\nclass = \"plant\"\nfrom = [1.0]\n"),
             ),
+            "rule",
             vec!["malformed.toml", "arena.objects"],
         ),
         (
             "no objects",
             edited_spec(dir.path(), "empty.toml", inline_arena("objects = []\n")),
+            "rule",
             vec!["empty.toml", "arena.objects", "at least one object"],
         ),
         (
@@ -266,6 +270,7 @@ fn bad_experiments_name_the_file_key_and_reason_and_never_panic() {
                 "overlap.toml",
                 inline_arena(&(point("plant", "[1.0, 2.0]") + &point("plant", "[1.05, 2.0]"))),
             ),
+            "rule",
             vec!["overlap.toml", "arena.objects", "object 1", "stands inside object 0"],
         ),
         (
@@ -273,6 +278,7 @@ fn bad_experiments_name_the_file_key_and_reason_and_never_panic() {
             edited_spec(dir.path(), "arena.toml", |t| {
                 t.replace("arena = \"box\"", "arena = \"boxx\"")
             }),
+            "rule",
             vec!["arena.toml", "`arena`", "unknown arena `boxx`", "box, donut"],
         ),
         (
@@ -280,6 +286,7 @@ fn bad_experiments_name_the_file_key_and_reason_and_never_panic() {
             edited_spec(dir.path(), "target.toml", |t| {
                 t.replace("class = \"pole\"", "class = \"flower\"")
             }),
+            "rule",
             vec!["target.toml", "task.target.class", "unknown object class `flower`"],
         ),
         (
@@ -287,6 +294,7 @@ fn bad_experiments_name_the_file_key_and_reason_and_never_panic() {
             edited_spec(dir.path(), "loop.toml", |t| {
                 t.replace("loops = [\"avoid\", \"approach\"]", "loops = [\"avoid\", \"dock\"]")
             }),
+            "rule",
             vec!["loop.toml", "agent.loops", "unknown loop `dock`", "approach, avoid"],
         ),
         (
@@ -294,16 +302,30 @@ fn bad_experiments_name_the_file_key_and_reason_and_never_panic() {
             edited_spec(dir.path(), "rate.toml", |t| {
                 t.replace("call_rate_hz = 50.0", "call_rate_hz = 25.0")
             }),
+            "rule",
             vec![
                 "rate.toml",
                 "run.call_rate_hz",
                 "loop `avoid` cannot run at steps of 0.04 s",
             ],
         ),
+        (
+            "a policy for other loops (the same loops, reordered)",
+            edited_spec(dir.path(), "swapped.toml", |t| {
+                t.replace("loops = [\"avoid\", \"approach\"]", "loops = [\"approach\", \"avoid\"]")
+            }),
+            "sen",
+            vec![
+                "swapped.toml",
+                "agent.loops",
+                "builtin:sen-default",
+                "[\"avoid\", \"approach\"]",
+            ],
+        ),
     ];
-    for (what, path, expected) in cases {
+    for (what, path, arbiter, expected) in cases {
         let out = brooks()
-            .args(["run", path.to_str().unwrap(), "--arbiter", "rule", "--episodes", "1"])
+            .args(["run", path.to_str().unwrap(), "--arbiter", arbiter, "--episodes", "1"])
             .output()
             .unwrap();
         let stderr = String::from_utf8_lossy(&out.stderr);
@@ -313,21 +335,4 @@ fn bad_experiments_name_the_file_key_and_reason_and_never_panic() {
             assert!(stderr.contains(needle), "{what}: `{needle}` not in {stderr}");
         }
     }
-    // A policy whose actions are not the agent's loops (the same loops, reordered).
-    let swapped = edited_spec(dir.path(), "swapped.toml", |t| {
-        t.replace("loops = [\"avoid\", \"approach\"]", "loops = [\"approach\", \"avoid\"]")
-    });
-    let out = brooks()
-        .args(["run", swapped.to_str().unwrap(), "--arbiter", "sen", "--episodes", "1"])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{stderr}");
-    assert!(
-        stderr.contains("swapped.toml")
-            && stderr.contains("agent.loops")
-            && stderr.contains("builtin:sen-default")
-            && stderr.contains("[\"avoid\", \"approach\"]"),
-        "{stderr}"
-    );
 }
