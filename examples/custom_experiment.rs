@@ -146,15 +146,21 @@ fn main() -> Result<(), BatError> {
 
 #[test]
 fn the_glade_flies_with_its_own_class_arena_and_labels() {
-    let report = fly("rule", 6).unwrap();
-    assert_eq!(report.episodes.len(), 6);
+    let report = fly("rule", 10).unwrap();
+    assert_eq!(report.episodes.len(), 10);
     let labels: Vec<String> = ["reached", "collided", "timed_out"].map(String::from).into();
     let rates = report.label_rates(&labels);
-    assert!(
-        (rates.iter().map(|(_, r)| r).sum::<f64>() - 1.0).abs() < 1e-12,
-        "{rates:?}"
-    );
-    assert!(report.episodes.iter().all(|e| e.outcome.speed_m_s.is_finite()));
+    // The goal is reached, with the contact's speed kept (at most the loops' 2.5 m/s, to
+    // rounding: it is measured from the poses), and the bushes are obstacles.
+    let count = |label: &str| report.episodes.iter().filter(|e| e.outcome.label == label).count();
+    assert!(count("reached") > 0 && count("collided") > 0, "{rates:?}");
+    for e in report.episodes.iter().filter(|e| e.outcome.label == "reached") {
+        assert!(
+            e.outcome.speed_m_s > 0.0 && e.outcome.speed_m_s < 2.5 + 1e-9,
+            "{:?}",
+            e.outcome
+        );
+    }
 }
 
 #[test]

@@ -277,7 +277,9 @@ where
         // Rule 5b: a loop that drives at this step and reported an ending ends its work; a
         // resting loop's report is ignored.
         for &(i, ending) in &self.endings {
-            self.lifecycle.end(i, ending);
+            if self.lifecycle.end(i, ending) {
+                self.loops[i].on_ended(ending);
+            }
         }
         self.driver = decision.selected();
         self.executed = Some(command);

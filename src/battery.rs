@@ -33,7 +33,12 @@ pub enum BatteryError {
     TooFewAcceptable { kept: u64, wanted: u64, attempts: u64 },
     #[error("{0}")]
     Merge(String),
+    #[error("a battery records at most {MAX_LOOPS} loops; the agent has {0}")]
+    TooManyLoops(usize),
 }
+
+/// The most loops a battery records (selections are kept as one byte per step).
+pub const MAX_LOOPS: usize = 255;
 
 /// Which episodes keep their full JSON Lines trace.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -388,7 +393,8 @@ impl<P, F, I> TraceSink<P, F, I> for Decisions {
 
     fn record(&mut self, r: &StepRecord<'_, P, F, I>) -> Result<(), TraceError> {
         self.selections.push(match r.decision.choice {
-            Choice::Select(i) => i.min(254) as u8,
+            // Below MAX_LOOPS, checked before the battery runs.
+            Choice::Select(i) => u8::try_from(i).unwrap_or(u8::MAX - 1),
             Choice::Fuse(_) => u8::MAX,
         });
         // Every step gets as many scores as the first step had (arbiters give a fixed count).
@@ -438,6 +444,10 @@ where
     // Fail early on an assembly error or rules that name a missing loop; the first agent
     // names the loops.
     let loops = crate::trace::loop_names(make_agent()?.loop_names());
+    // Selections are kept as one byte per step, u8::MAX meaning a fusion.
+    if loops.len() > MAX_LOOPS {
+        return Err(BatteryError::TooManyLoops(loops.len()));
+    }
     config
         .rules
         .check(&loops)

@@ -125,6 +125,9 @@ pub trait Behavior<F> {
     fn on_cancelled(&mut self) {}
     /// The episode ended while it drove.
     fn on_finished(&mut self) {}
+    /// Its ending (`succeed` or `fail` while it drove) took effect: it rests from now on,
+    /// and is not also finished if this ending ends the episode (rules 5b, 9).
+    fn on_ended(&mut self, _ending: LoopEnding) {}
 }
 
 impl<F, B: Behavior<F> + ?Sized> Behavior<F> for Box<B> {
@@ -151,5 +154,8 @@ impl<F, B: Behavior<F> + ?Sized> Behavior<F> for Box<B> {
     }
     fn on_finished(&mut self) {
         (**self).on_finished()
+    }
+    fn on_ended(&mut self, ending: LoopEnding) {
+        (**self).on_ended(ending)
     }
 }

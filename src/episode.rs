@@ -42,13 +42,20 @@ impl EndOnLoop {
     }
 }
 
-/// How the runner ends an episode besides the world's own flags.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+/// How the runner ends an episode besides the world's own flags. The default has no cap
+/// (`u64::MAX` steps) and no loop endings.
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct EpisodeRules {
     /// Safety cap for worlds without their own limit; hitting it truncates the episode.
     pub max_steps: u64,
     /// Loop endings that terminate the episode.
     pub end_on: Vec<EndOnLoop>,
+}
+
+impl Default for EpisodeRules {
+    fn default() -> Self {
+        Self::capped(u64::MAX)
+    }
 }
 
 impl EpisodeRules {

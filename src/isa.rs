@@ -11,7 +11,9 @@
 //! Every version computes the same bits: Rust never fuses, reorders or reassociates
 //! floating-point operations on its own, vectorised or not, and `mul_add` is the correctly
 //! rounded fused multiply-add in hardware and in libm alike. Tests hold each kernel's
-//! dispatched version to its portable one.
+//! dispatched version to its portable code, on whichever instruction set the test machine
+//! selects (CI's and ours: AVX-512 or AVX2+FMA), so every variant that runs somewhere is
+//! checked where it runs.
 
 /// The instruction set the hot kernels run on, as the benchmarks report it.
 pub fn selected() -> &'static str {

@@ -130,15 +130,18 @@ impl Lifecycle {
     }
 
     /// A driving loop ended its work (after the step's transition, so that the trace reads
-    /// activated, then succeeded or failed). Ignored for a loop that does not drive.
-    pub fn end(&mut self, loop_index: usize, ending: LoopEnding) {
-        if let Some(s) = self.status.get_mut(loop_index).filter(|s| **s == LoopStatus::Active) {
-            *s = LoopStatus::Inactive;
-            self.events.push(LifecycleEvent {
-                loop_index,
-                kind: ending.kind(),
-            });
-        }
+    /// activated, then succeeded or failed). Ignored for a loop that does not drive; returns
+    /// whether the ending took effect (the caller then calls the loop's hook).
+    pub fn end(&mut self, loop_index: usize, ending: LoopEnding) -> bool {
+        let Some(s) = self.status.get_mut(loop_index).filter(|s| **s == LoopStatus::Active) else {
+            return false;
+        };
+        *s = LoopStatus::Inactive;
+        self.events.push(LifecycleEvent {
+            loop_index,
+            kind: ending.kind(),
+        });
+        true
     }
 
     /// End of episode: every driving loop finishes.

@@ -204,14 +204,14 @@ impl CueExtractor<f64> for ProbeCueExtractor {
 }
 
 /// A loop that proposes a constant speed plus a draw from its stream, logs its hooks and
-/// what it saw executed, and says it succeeded at step `succeed_at`.
+/// what it saw executed, and ends its work at step `end_at` with that ending.
 struct ProbeLoop {
     name: &'static str,
     speed: f64,
     log: Log,
     draws: Arc<Mutex<Vec<f64>>>,
     efference: Efference,
-    succeed_at: Option<u64>,
+    end_at: Option<(u64, LoopEnding)>,
 }
 
 impl Behavior<ProbeCues> for ProbeLoop {
@@ -223,8 +223,10 @@ impl Behavior<ProbeCues> for ProbeLoop {
         if let Ok(mut e) = self.efference.lock() {
             e.push((self.name, ctx.executed.map(|c| c.linear_m_s)));
         }
-        if self.succeed_at == Some(ctx.step) {
-            ctx.succeed();
+        match self.end_at {
+            Some((step, LoopEnding::Succeeded)) if step == ctx.step => ctx.succeed(),
+            Some((step, LoopEnding::Failed)) if step == ctx.step => ctx.fail(),
+            _ => {}
         }
         push(
             &self.log,
@@ -243,6 +245,9 @@ impl Behavior<ProbeCues> for ProbeLoop {
     }
     fn on_finished(&mut self) {
         push(&self.log, format!("finished {}", self.name));
+    }
+    fn on_ended(&mut self, ending: LoopEnding) {
+        push(&self.log, format!("ended {} {ending:?}", self.name));
     }
 }
 
@@ -282,10 +287,10 @@ fn probe_agent(choices: Vec<Choice>) -> (Agent<ProbeSensor, ProbeCueExtractor, S
     probe_agent_ending(choices, [None, None])
 }
 
-/// A probe agent whose loops (slow, fast) say they succeeded at the given steps.
+/// A probe agent whose loops (slow, fast) end their work at the given steps.
 fn probe_agent_ending(
     choices: Vec<Choice>,
-    succeed_at: [Option<u64>; 2],
+    end_at: [Option<(u64, LoopEnding)>; 2],
 ) -> (Agent<ProbeSensor, ProbeCueExtractor, Script>, Probe) {
     let log: Log = Arc::default();
     let draws = [Arc::<Mutex<Vec<f64>>>::default(), Arc::default()];
@@ -297,7 +302,7 @@ fn probe_agent_ending(
             log: log.clone(),
             draws: draws[0].clone(),
             efference: efference.clone(),
-            succeed_at: succeed_at[0],
+            end_at: end_at[0],
         }),
         Box::new(ProbeLoop {
             name: "fast",
@@ -305,7 +310,7 @@ fn probe_agent_ending(
             log: log.clone(),
             draws: draws[1].clone(),
             efference: efference.clone(),
-            succeed_at: succeed_at[1],
+            end_at: end_at[1],
         }),
     ];
     let agent = Agent::new(
@@ -514,7 +519,8 @@ fn cancellation_precedes_activation_after_arbitration() {
 #[test]
 fn a_driving_loop_ends_its_work_and_a_resting_one_cannot() {
     // Both loops say they succeeded at step 1; only the fast one drives then.
-    let (mut agent, probe) = probe_agent_ending(vec![Select(1)], [Some(1), Some(1)]);
+    let success = |step| Some((step, LoopEnding::Succeeded));
+    let (mut agent, probe) = probe_agent_ending(vec![Select(1)], [success(1), success(1)]);
     let mut world = ProbeWorld::new(&probe.log, 3);
     let mut keep = Keep::default();
     run_episode(
@@ -539,6 +545,10 @@ fn a_driving_loop_ends_its_work_and_a_resting_one_cannot() {
         (Some(1), Some("activated"))
     );
     assert!(keep.ends[0].loop_ending.is_none(), "no rule ends the episode on it");
+    // Its hook is called once, for the driving loop only.
+    let log = probe.log.lock().unwrap().clone();
+    let ended: Vec<&String> = log.iter().filter(|l| l.starts_with("ended")).collect();
+    assert_eq!(ended, ["ended fast Succeeded"]);
 }
 
 // Rule 8b
@@ -552,7 +562,7 @@ fn a_task_ends_the_episode_on_a_loop_ending_it_names() {
             ending: Some(LoopEnding::Succeeded),
         }],
     };
-    let (mut agent, probe) = probe_agent_ending(vec![Select(1)], [None, Some(1)]);
+    let (mut agent, probe) = probe_agent_ending(vec![Select(1)], [None, Some((1, LoopEnding::Succeeded))]);
     let mut world = ProbeWorld::new(&probe.log, 100);
     let mut keep = Keep::default();
     let s = run_episode(&mut agent, &mut world, 0, SeedTree::new(2), &rules, "ending", &mut keep).unwrap();
@@ -560,11 +570,31 @@ fn a_task_ends_the_episode_on_a_loop_ending_it_names() {
     let ending = s.end.loop_ending.unwrap();
     assert_eq!((ending.loop_index, ending.kind), (1, LifecycleKind::Succeeded));
     assert_eq!(keep.steps[1]["terminated"], true);
-    // A failure does not match a rule that asks for success; a rule for a missing loop is refused.
-    let (mut agent, probe) = probe_agent_ending(vec![Select(1)], [None, None]);
-    let mut world = ProbeWorld::new(&probe.log, 3);
-    let s = run_episode(&mut agent, &mut world, 0, SeedTree::new(2), &rules, "x", &mut NoTrace).unwrap();
-    assert!(s.end.loop_ending.is_none() && s.end.truncated);
+    // The loop was told by its ending (rule 5b), and is not also finished (rule 9).
+    let log = probe.log.lock().unwrap().clone();
+    assert!(log.iter().any(|l| l == "ended fast Succeeded"), "{log:?}");
+    assert!(!log.iter().any(|l| l.starts_with("finished")), "{log:?}");
+    // A failure does not match a rule that asks for success: the episode runs on, past step 2,
+    // to the world's own end.
+    let (mut agent, probe) = probe_agent_ending(vec![Select(1)], [None, Some((1, LoopEnding::Failed))]);
+    let mut world = ProbeWorld::new(&probe.log, 100);
+    let mut keep = Keep::default();
+    let s = run_episode(&mut agent, &mut world, 0, SeedTree::new(2), &rules, "x", &mut keep).unwrap();
+    assert_eq!(keep.steps[1]["lifecycle"][0]["kind"], "failed", "the failure happened");
+    assert!(s.end.loop_ending.is_none() && s.end.steps > 2, "{:?}", s.end);
+    // A rule for either ending matches it.
+    let either = EpisodeRules {
+        max_steps: 10,
+        end_on: vec![EndOnLoop {
+            loop_name: "fast".into(),
+            ending: None,
+        }],
+    };
+    let (mut agent, probe) = probe_agent_ending(vec![Select(1)], [None, Some((1, LoopEnding::Failed))]);
+    let mut world = ProbeWorld::new(&probe.log, 100);
+    let s = run_episode(&mut agent, &mut world, 0, SeedTree::new(2), &either, "x", &mut NoTrace).unwrap();
+    assert_eq!(s.end.loop_ending.map(|e| e.kind), Some(LifecycleKind::Failed));
+    // A rule for a missing loop is refused.
     let bad = EpisodeRules {
         max_steps: 10,
         end_on: vec![EndOnLoop {

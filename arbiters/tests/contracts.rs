@@ -32,7 +32,8 @@ fn cases(loops: &[&str]) -> impl Strategy<Value = ArbiterSequence<P, F>> {
     )
 }
 
-/// The bat's loops, in their order and reversed: an arbiter that routes by name must not care.
+/// The bat's loops, in their order and reversed, and with a third: the contracts hold under
+/// each, and `arbiters_that_route_by_name_pick_the_same_loop_in_any_order` checks the routing.
 const BAT: &[&str] = &["avoid", "approach"];
 const REVERSED: &[&str] = &["approach", "avoid"];
 const THREE: &[&str] = &["avoid", "approach", "dock"];
@@ -60,7 +61,7 @@ fn baselines_satisfy_the_arbiter_contract() {
     check_arbiter(|| Fixed::new("approach"), cases(BAT), config).unwrap();
     check_arbiter(|| Fixed::new("approach"), cases(REVERSED), config).unwrap();
     check_arbiter(|| RandomChoice, cases(THREE), config).unwrap();
-    // The bat's echo-only rule and oracle route by name, in any order of the loops.
+    // The bat's echo-only rule and oracle keep the contract in any order of the loops.
     for loops in [BAT, REVERSED, THREE] {
         check_arbiter(
             || EchoRule::new(EchoRuleConfig::default(), "avoid", "approach"),
@@ -168,4 +169,54 @@ fn priority_falls_back_to_the_default_and_reports_layer_activity() {
     assert_eq!(d.choice, Choice::Select(0));
     assert_eq!(d.reasons.rule.as_deref(), Some("default"));
     assert_eq!(d.reasons.scores.as_slice(), &[0.0, 0.0, 0.0]);
+}
+
+/// A constructor of a fresh arbiter.
+type MakeArbiter = Box<dyn Fn() -> Box<dyn Arbiter<P, F>>>;
+
+/// The name of the loop an arbiter selects for one input under the given loop names.
+fn selected_name(arbiter: &mut dyn Arbiter<P, F>, percept: &P, cues: &F, names: &[&str]) -> Option<String> {
+    let names: Vec<Cow<'static, str>> = names.iter().map(|n| Cow::Owned(n.to_string())).collect();
+    let proposals = vec![MotorCommand::new(1.0, 0.0); names.len()];
+    let input = ArbiterInput {
+        step: 3,
+        percept,
+        cues,
+        proposals: &proposals,
+        loop_names: &names,
+        previous: None,
+        truth: None,
+    };
+    match arbiter.decide(&input, &mut SeedTree::new(1).rng()).choice {
+        Choice::Select(i) => names.get(i).map(|n| n.to_string()),
+        Choice::Fuse(_) => None,
+    }
+}
+
+proptest::proptest! {
+    /// Routing by name: on the same input, an arbiter picks the same loop, by name, whatever
+    /// the order of the loops (and with a loop it does not use added).
+    #[test]
+    fn arbiters_that_route_by_name_pick_the_same_loop_in_any_order(
+        percept in binaural_envelope(50, 0.13, 1.5),
+        cues in cue_frame::<F>(vec![(0.0, 49.0), (0.04, 3.51), (-12.0, 12.0), (0.0, 4.0), (0.0, 4.0), (0.0, 1.0)]),
+    ) {
+        let makers: Vec<(&str, MakeArbiter)> = vec![
+            ("fixed", Box::new(|| Box::new(Fixed::new("approach")))),
+            ("rule", Box::new(|| Box::new(EchoRule::new(EchoRuleConfig::default(), "avoid", "approach")))),
+            ("oracle", Box::new(|| Box::new(Oracle::new(OracleConfig::default(), "avoid", "approach")))),
+        ];
+        for (what, make) in &makers {
+            let reference = selected_name(&mut *make(), &percept, &cues, BAT);
+            proptest::prop_assert!(reference.is_some(), "{}", what);
+            for names in [REVERSED, THREE] {
+                let other = selected_name(&mut *make(), &percept, &cues, names);
+                proptest::prop_assert_eq!(&other, &reference, "{} under {:?}", what, names);
+            }
+        }
+        // The subsumption arbiter's layers name three loops: compare two orders of those.
+        let three = selected_name(&mut bat_priority(), &percept, &cues, THREE);
+        let shuffled = selected_name(&mut bat_priority(), &percept, &cues, &["dock", "avoid", "approach"]);
+        proptest::prop_assert_eq!(three, shuffled);
+    }
 }

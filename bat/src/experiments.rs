@@ -66,6 +66,10 @@ pub struct RunLabel {
     pub experiment: String,
     /// The experiment spec's TOML.
     pub spec: String,
+    /// The folder the spec was read from (absolute), against which its arena file and
+    /// coordinate files are resolved; `None` for an embedded experiment.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dir: Option<String>,
     /// The arbiter's name (`sen`, `rule`, `fixed:avoid`, …).
     pub arbiter: String,
     /// The policy flown (`builtin:sen-default` or a path).
@@ -78,6 +82,20 @@ pub struct RunLabel {
 }
 
 impl RunLabel {
+    /// The folder of `spec`, as a label records it.
+    pub fn dir_of(spec: &ExperimentSpec) -> Option<String> {
+        let dir = spec.dir.as_ref()?;
+        let absolute = std::path::absolute(dir).unwrap_or_else(|_| dir.clone());
+        Some(absolute.to_string_lossy().into_owned())
+    }
+
+    /// The spec the label holds, its files resolved where the run read them.
+    pub fn experiment_spec(&self, origin: &str) -> Result<ExperimentSpec, BatError> {
+        let mut spec = parse(&self.spec, origin)?;
+        spec.dir = self.dir.as_ref().map(std::path::PathBuf::from);
+        Ok(spec)
+    }
+
     /// The label as the JSON string a trace header holds.
     pub fn to_label(&self) -> String {
         serde_json::to_string(self).unwrap_or_default()

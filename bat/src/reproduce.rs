@@ -145,6 +145,7 @@ impl Reproduction {
             config.label = RunLabel {
                 experiment: name.to_string(),
                 spec: text.to_string(),
+                dir: None,
                 arbiter: choice.name().to_string(),
                 policy: policy.map(|p| p.source.to_string()),
                 policy_hash: policy.map(|p| p.hash.clone()),

@@ -56,6 +56,18 @@ impl Schedule {
                 if other.task.target.is_some() != first.task.target.is_some() {
                     return fail("whether a target is placed", other);
                 }
+                // Only the task and the start move with the phase (EchoVr::set_task); the rest
+                // of the world and the run stay the first phase's, so they must not differ.
+                let (a, b) = (&other.run, &first.run);
+                if a.call_rate_hz != b.call_rate_hz || a.body != b.body || a.end_on != b.end_on {
+                    return fail("the run (call rate, body or end_on)", other);
+                }
+                if other.protocol.boundaries != first.protocol.boundaries {
+                    return fail("the boundaries", other);
+                }
+                if other.synthesis != first.synthesis {
+                    return fail("the echo synthesis", other);
+                }
             }
             // The network chooses between the agent's loops: one action per loop, in order.
             let loops = first.agent.loops.len();

@@ -3,7 +3,7 @@
 
 use brooks::trace::{EpisodeHeader, TraceLine};
 use brooks::{run_episode, JsonlTrace, SeedTree};
-use brooks_bat::experiments::{self, RunLabel};
+use brooks_bat::experiments::RunLabel;
 use brooks_bat::{ArbiterChoice, BankSpec, Bat, PolicySource};
 use std::error::Error;
 use std::path::PathBuf;
@@ -46,7 +46,7 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
             args.episode
         )
     })?;
-    let spec = experiments::parse(&label.spec, &format!("{} (from the trace)", label.experiment))?;
+    let spec = label.experiment_spec(&format!("{} (from the trace)", label.experiment))?;
     let bat = Bat::reference()?;
     let bank = label
         .bank

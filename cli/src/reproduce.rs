@@ -10,6 +10,7 @@ use brooks_bat::battery::ForagingReport;
 use brooks_bat::reproduce::{self, BatteryResults, Partial, Reproduction, Shard};
 use brooks_bat::{experiments, ArbiterChoice, BankSpec, Bat, PolicySource};
 use brooks_worlds::outcome::{ForagingEpisode, Label};
+use brooks_worlds::task::Placement;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use serde_json::{json, Value};
 use std::error::Error;
@@ -367,14 +368,20 @@ fn heat_maps(dir: &Path, report: &ForagingReport, bat: &Bat) -> Result<(), Box<d
             })
             .collect()
     };
-    let world = bat.world_of(&experiments::embedded("heat-map")?)?;
+    let spec = experiments::embedded("heat-map")?;
+    let world = bat.world_of(&spec)?;
     let plants: Vec<(f64, f64)> = world
         .arena
         .objects
         .iter()
         .map(|p| (p.position.x, p.position.y))
         .collect();
-    let marks = vec![(0.0, -5.5, "start".to_string()), (6.0, 1.0, "food".to_string())];
+    // The start and the food where the heat-map experiment puts them.
+    let start = spec.run.start.nominal();
+    let mut marks = vec![(start.position.x, start.position.y, "start".to_string())];
+    if let Some(Placement::Fixed([x, y])) = spec.task.target.as_ref().map(|t| &t.placement) {
+        marks.push((*x, *y, "food".to_string()));
+    }
     // (file stem, title, fractions, colour-bar label)
     let mut maps: Vec<(String, String, Fractions, String)> = report
         .loops

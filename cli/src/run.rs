@@ -53,6 +53,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     config.label = RunLabel {
         experiment: spec.name.clone(),
         spec: spec_text,
+        dir: RunLabel::dir_of(&spec),
         arbiter: choice.name().to_string(),
         policy: choice.policy().map(|p| p.source.to_string()),
         policy_hash: choice.policy().map(|p| p.hash.clone()),

@@ -310,6 +310,19 @@ fn bad_experiments_name_the_file_key_and_reason_and_never_panic() {
             ],
         ),
         (
+            "an episode ending on a loop the agent does not have",
+            edited_spec(dir.path(), "end-on.toml", |t| {
+                t.replace("episodes = 1000\n", "episodes = 1000\nend_on = [{ loop = \"dock\" }]\n")
+            }),
+            "rule",
+            vec![
+                "end-on.toml",
+                "run.end_on[0].loop",
+                "names loop `dock`",
+                "avoid, approach",
+            ],
+        ),
+        (
             "a policy for other loops (the same loops, reordered)",
             edited_spec(dir.path(), "swapped.toml", |t| {
                 t.replace("loops = [\"avoid\", \"approach\"]", "loops = [\"approach\", \"avoid\"]")
@@ -335,4 +348,48 @@ fn bad_experiments_name_the_file_key_and_reason_and_never_panic() {
             assert!(stderr.contains(needle), "{what}: `{needle}` not in {stderr}");
         }
     }
+}
+
+#[test]
+fn a_run_over_arena_and_coordinate_files_replays_from_anywhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let experiment = dir.path().join("experiment");
+    std::fs::create_dir(&experiment).unwrap();
+    // The box as a file of its own, with three more plants inside its inner square, read
+    // from a CSV beside it.
+    std::fs::write(
+        experiment.join("inner.csv"),
+        "# plants in the middle\nx_m,y_m\n0,0\n1,1\n-1,1\n",
+    )
+    .unwrap();
+    let arena = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/arenas/box.toml"))
+        .unwrap()
+        .replace("name = \"box\"", "name = \"box-from-files\"")
+        + "\n[[objects]]\nkind = \"file\"\nclass = \"plant\"\npath = \"inner.csv\"\n";
+    std::fs::write(experiment.join("arena.toml"), arena).unwrap();
+    let spec = edited_spec(&experiment, "maze.toml", |t| {
+        t.replace("arena = \"box\"", "arena = { file = \"arena.toml\" }")
+    });
+    let trace = dir.path().join("t.jsonl");
+    let elsewhere = tempfile::tempdir().unwrap();
+    let out = brooks()
+        .current_dir(elsewhere.path())
+        .args(["run", spec.to_str().unwrap(), "--arbiter", "rule", "--episodes", "2"])
+        .args(["--trace", trace.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Replayed from a third folder, the files are found where the run read them.
+    let third = tempfile::tempdir().unwrap();
+    let out = brooks()
+        .current_dir(third.path())
+        .args(["replay", trace.to_str().unwrap(), "--episode", "1"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

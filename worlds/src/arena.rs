@@ -325,7 +325,9 @@ impl ObjectGroup {
 
 impl Validate for FoodRegion {
     fn validate(&self, v: &mut Validator) {
-        v.require("weight", self.weight() > 0, || "must be at least 1".into());
+        v.require("weight", (1..=1_000_000_000).contains(&self.weight()), || {
+            "must be in 1..=1000000000".into()
+        });
         let range = |v: &mut Validator, key: &str, r: [f64; 2], lo: f64| {
             v.require(
                 key,
@@ -381,15 +383,21 @@ impl Arena {
             [] => return None,
             [only] => only,
             regions => {
-                let total: u32 = regions.iter().map(FoodRegion::weight).sum();
-                let mut pick = rng.gen_range(0..total.max(1));
+                // Summed in u64, so that no weights overflow; drawn as a u32 when the total fits
+                // (the reference arenas' 1840 and 2000), which keeps their random streams.
+                let total: u64 = regions.iter().map(|r| u64::from(r.weight())).sum();
+                let mut pick = match u32::try_from(total) {
+                    Ok(t) => u64::from(rng.gen_range(0..t.max(1))),
+                    Err(_) => rng.gen_range(0..total),
+                };
                 let mut chosen = &regions[0];
                 for r in regions {
-                    if pick < r.weight() {
+                    let w = u64::from(r.weight());
+                    if pick < w {
                         chosen = r;
                         break;
                     }
-                    pick -= r.weight();
+                    pick -= w;
                 }
                 chosen
             }
@@ -399,6 +407,9 @@ impl Arena {
 }
 
 /// The rows of a coordinates file: (line number, position, class, orientation).
+/// The most objects one coordinate file may list.
+const MAX_FILE_OBJECTS: usize = 1_000_000;
+
 fn read_coordinates(path: &Path) -> Result<Vec<(usize, Placed)>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut out = Vec::new();
@@ -416,14 +427,28 @@ fn read_coordinates(path: &Path) -> Result<Vec<(usize, Placed)>, String> {
             fields.get(1).and_then(|s| number(s)),
         ) {
             (Some(x), Some(y)) => {
+                // The bounds the TOML shapes have (`ObjectGroup::validate`).
+                if x.abs() > 1e6 || y.abs() > 1e6 {
+                    return Err(format!(
+                        "{}:{}: coordinates must be within ±1e6 m, got ({x}, {y})",
+                        path.display(),
+                        n + 1
+                    ));
+                }
+                if out.len() >= MAX_FILE_OBJECTS {
+                    return Err(format!("{}: more than {MAX_FILE_OBJECTS} objects", path.display()));
+                }
                 let class = fields.get(2).filter(|c| !c.is_empty()).map(|c| c.to_string());
-                let orientation =
-                    match fields.get(3).filter(|s| !s.is_empty()) {
-                        None => None,
-                        Some(s) => Some(number(s).ok_or_else(|| {
-                            format!("{}:{}: orientation `{s}` is not a number", path.display(), n + 1)
-                        })?),
-                    };
+                let orientation = match fields.get(3).filter(|s| !s.is_empty()) {
+                    None => None,
+                    Some(s) => Some(number(s).filter(|o| o.abs() <= 360.0).ok_or_else(|| {
+                        format!(
+                            "{}:{}: orientation `{s}` must be a number of degrees within ±360",
+                            path.display(),
+                            n + 1
+                        )
+                    })?),
+                };
                 out.push((n + 1, ([x, y], class.unwrap_or_default(), orientation)));
             }
             // A header (a non-numeric first row, after any comments) is skipped; a later
@@ -469,6 +494,7 @@ impl ArenaSpec {
             }
         };
         let mut placed: Vec<(String, Placed)> = Vec::new();
+        let mut unreadable = false;
         for (i, group) in self.objects.iter().enumerate() {
             let group_key = at(&format!("objects[{i}]"));
             match group {
@@ -489,7 +515,10 @@ impl ArenaSpec {
                                 ));
                             }
                         }
-                        Err(reason) => problem(format!("{group_key}.path"), reason),
+                        Err(reason) => {
+                            unreadable = true;
+                            problem(format!("{group_key}.path"), reason);
+                        }
                     }
                 }
                 shape => {
@@ -500,8 +529,13 @@ impl ArenaSpec {
                 }
             }
         }
-        if placed.is_empty() && self.objects.iter().all(|g| !matches!(g, ObjectGroup::File { .. })) {
-            problem(at("objects"), "an arena needs at least one object".into());
+        // Shapes hold at least one object each (validated); files may hold none. A file that
+        // could not be read has already been reported.
+        if placed.is_empty() && !unreadable {
+            problem(
+                at("objects"),
+                "an arena needs at least one object; its files list none".into(),
+            );
         }
         let mut objects = Vec::with_capacity(placed.len());
         let mut reported = std::collections::BTreeSet::new();
@@ -853,6 +887,45 @@ at = [2.0, 0.0]
             .unwrap_err()
             .to_string();
         assert!(e.contains("plants.csv:2") && e.contains("objects[0].path"), "{e}");
+        // A file that lists nothing leaves the arena empty: refused like an empty arena.
+        std::fs::write(dir.path().join("plants.csv"), "# none yet\nx_m,y_m\n").unwrap();
+        let e = spec
+            .build(&classes(), Some(dir.path()), "a.toml", "")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("objects") && e.contains("at least one object"), "{e}");
+        // Rows keep the shapes' bounds: coordinates within ±1e6 m, orientations within ±360°.
+        for (row, reason) in [("3e300,1.0", "within ±1e6 m"), ("1.0,2.0,plant,720", "within ±360")] {
+            std::fs::write(dir.path().join("plants.csv"), format!("{row}\n")).unwrap();
+            let e = spec
+                .build(&classes(), Some(dir.path()), "a.toml", "")
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("plants.csv:1") && e.contains(reason), "{row}: {e}");
+        }
+    }
+
+    #[test]
+    fn food_region_weights_are_bounded_and_summed_without_overflow() {
+        let region = |w: u32| FoodRegion::Rectangle {
+            x_m: [0.0, 1.0],
+            y_m: [0.0, 1.0],
+            weight: w,
+        };
+        let text = "[[objects]]\nkind = \"point\"\nclass = \"plant\"\nat = [0.0, 0.0]\n[[food_regions]]\nkind = \"rectangle\"\nx_m = [0.0, 1.0]\ny_m = [0.0, 1.0]\nweight = 4000000000\n";
+        let e = ArenaSpec::parse(text, "a.toml").unwrap_err().to_string();
+        assert!(e.contains("food_regions[0].weight"), "{e}");
+        // Built in code, unvalidated: two weights whose sum passes u32::MAX still draw.
+        let arena = Arena {
+            name: "big".into(),
+            objects: Vec::new(),
+            food_regions: vec![region(u32::MAX), region(u32::MAX)],
+        };
+        let mut rng = brooks::SeedTree::new(1).rng();
+        for _ in 0..100 {
+            let (x, y) = arena.draw_food_candidate(&mut rng).unwrap();
+            assert!((0.0..1.0).contains(&x) && (0.0..1.0).contains(&y));
+        }
     }
 
     #[test]

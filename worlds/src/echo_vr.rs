@@ -17,7 +17,7 @@ use crate::task::ContactRole;
 use crate::waveform::BinauralWaveform;
 use brooks::nalgebra::Point2;
 use brooks::pose::wrap_signed;
-use brooks::spec::StartSpec;
+use brooks::spec::{StartSpec, Validate as _};
 use brooks::{
     Body, BodyModel, EnvError, EnvInfo, Environment, Event, GroundTruth, MotorCommand, Pose, Rng, SeedTree, Transition,
 };
@@ -151,7 +151,10 @@ impl EchoVr {
         let classes = bank.classes().clone();
         let mut objects = world.arena.objects.clone();
         if let Some(target) = &world.task.target {
-            objects.push(Object::new(0.0, 0.0, target.class));
+            objects.push(Object {
+                orientation_deg: target.orientation_deg,
+                ..Object::new(0.0, 0.0, target.class)
+            });
         }
         Self {
             arena: world.arena.clone(),
@@ -197,7 +200,7 @@ impl EchoVr {
     /// appear, vanish or move during a run (a flower opening, a moving obstacle) calls this
     /// between steps, and a crate adds objects by editing a clone of [`EchoVr::arena`]. The
     /// placed target stays where it is, still the last object. An object of a class the echo
-    /// bank does not know is refused and nothing changes.
+    /// bank does not know, or a malformed food region, is refused and nothing changes.
     pub fn set_arena(&mut self, arena: Arena) -> Result<(), EnvError> {
         let known = self.classes.len();
         if let Some((i, o)) = arena.objects.iter().enumerate().find(|(_, o)| o.class.index() >= known) {
@@ -208,6 +211,15 @@ impl EchoVr {
                     o.class.index()
                 )
                 .into(),
+            ));
+        }
+        let mut check = brooks::spec::Validator::new();
+        for (i, region) in arena.food_regions.iter().enumerate() {
+            check.nested(&format!("food_regions[{i}]"), |v| region.validate(v));
+        }
+        if let Some(p) = check.finish().first() {
+            return Err(EnvError::World(
+                format!("arena `{}`: {}: {}", arena.name, p.key, p.reason).into(),
             ));
         }
         let target = self.target_index().map(|i| self.objects[i]);
@@ -239,14 +251,24 @@ impl EchoVr {
         (self.target().is_some() && self.objects.len() > self.arena.objects.len()).then(|| self.objects.len() - 1)
     }
 
-    fn place_target(&mut self) {
+    fn place_target(&mut self) -> Result<(), EnvError> {
         let (Some(target), Some(i)) = (self.task.target.as_ref(), self.target_index()) else {
-            return;
+            return Ok(());
         };
         let (x, y) = target
             .placement
-            .position(&self.arena, self.level, &mut self.streams.food);
+            .position(&self.arena, self.level, &mut self.streams.food)
+            .ok_or_else(|| {
+                EnvError::World(
+                    format!(
+                        "arena `{}`: no food region to place level {}'s target by {:?}",
+                        self.arena.name, self.level, target.placement
+                    )
+                    .into(),
+                )
+            })?;
         self.objects[i].position = Point2::new(x, y);
+        Ok(())
     }
 
     /// The target seen from the current pose.
@@ -309,7 +331,7 @@ impl Environment for EchoVr {
         };
         self.level = 0;
         self.steps_since_capture = 0;
-        self.place_target();
+        self.place_target()?;
         self.synth
             .artificial_background(&mut tree.child("background").rng(), &mut self.reference)
             .map_err(world_error)?;
@@ -391,7 +413,7 @@ impl Environment for EchoVr {
         if captured {
             self.level += 1;
             self.steps_since_capture = 0;
-            self.place_target();
+            self.place_target()?;
             info.level = self.level;
         }
         // 6. Termination.

@@ -65,8 +65,10 @@ impl Boundary {
 pub struct Protocol {
     #[serde(default)]
     pub boundaries: Vec<Boundary>,
-    /// The labeller of the episodes, by registered name (the reference protocols' is
-    /// `foraging`, [`crate::outcome`]).
+    /// The labeller of the episodes, by name: `foraging` ([`crate::outcome`]) is the
+    /// reference protocols', the one the bat's `Bat::battery` knows; a task of one's own
+    /// names its labeller here and passes it to `Bat::battery_labelled` (or
+    /// `brooks::battery::run_battery`), which labels with it.
     #[serde(default = "foraging")]
     pub labeller: String,
     /// The outcome labels the task declares (the columns of its rate tables); the foraging
@@ -186,7 +188,23 @@ impl Validate for ExperimentSpec {
         v.require("name", !self.name.trim().is_empty(), || "must not be empty".into());
         v.nested("agent", |v| self.agent.validate(v));
         v.nested("task", |v| self.task.validate(v));
-        v.nested("run", |v| self.run.validate(v));
+        v.nested("run", |v| {
+            self.run.validate(v);
+            // A rule that ends episodes on a loop's ending must name one of the agent's loops.
+            for (i, rule) in self.run.end_on.iter().enumerate() {
+                v.require(
+                    &format!("end_on[{i}].loop"),
+                    self.agent.loops.contains(&rule.loop_name),
+                    || {
+                        format!(
+                            "names loop `{}`, and the agent's loops are {}",
+                            rule.loop_name,
+                            self.agent.loops.join(", ")
+                        )
+                    },
+                );
+            }
+        });
         v.nested("protocol", |v| {
             let protocol = &self.protocol;
             v.require("labeller", !protocol.labeller.trim().is_empty(), || {
@@ -314,6 +332,8 @@ pub struct Target {
     pub class: ClassId,
     pub role: ContactRole,
     pub placement: Placement,
+    /// Where its opening faces, degrees, for an oriented class (`None` otherwise).
+    pub orientation_deg: Option<f64>,
 }
 
 /// A task with its classes resolved.
@@ -351,12 +371,39 @@ impl Task {
                 class: id,
                 role: t.role,
                 placement: t.placement.clone(),
+                orientation_deg: t.orientation_deg.filter(|_| classes.class(id).is_oriented()),
             })
         });
         let mut roles = vec![ContactRole::Obstacle; classes.len()];
+        let mut food_contacts = Vec::new();
         for (name, role) in &spec.contacts {
             if let Some(id) = class(format!("task.contacts.{name}"), name) {
                 roles[id.index()] = *role;
+                if *role == ContactRole::Food {
+                    food_contacts.push(name);
+                }
+            }
+        }
+        // A capture moves the placed target on (§5.5); an arena object touched as food would
+        // stay and be captured again at every step.
+        for name in food_contacts {
+            problems.push(Problem {
+                key: format!("task.contacts.{name}"),
+                reason:
+                    "food is the placed target's role (`task.target`); an arena object can be an obstacle or a goal"
+                        .into(),
+            });
+        }
+        if let (Some(t), Some(spec_target)) = (&target, &spec.target) {
+            let class = classes.class(t.class);
+            if class.is_oriented() && spec_target.orientation_deg.is_none() {
+                problems.push(Problem {
+                    key: "task.target.orientation_deg".into(),
+                    reason: format!(
+                        "class `{}` sounds different from different sides: give where its opening faces",
+                        class.name
+                    ),
+                });
             }
         }
         if problems.is_empty() {

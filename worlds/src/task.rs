@@ -72,6 +72,10 @@ pub struct TargetSpec {
     pub class: String,
     pub role: ContactRole,
     pub placement: Placement,
+    /// Where the target's opening faces, degrees (counter-clockwise from +x), for a class
+    /// that sounds different from different sides; required for such a class.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation_deg: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -118,6 +122,9 @@ impl Validate for TaskSpec {
         if let Some(target) = &self.target {
             v.nested("target", |v| {
                 v.require("class", !target.class.trim().is_empty(), || "must name a class".into());
+                if let Some(o) = target.orientation_deg {
+                    v.within("orientation_deg", o, -360.0, 360.0);
+                }
                 match &target.placement {
                     Placement::Areas(areas) => v.require("placement.areas", !areas.is_empty(), || {
                         "needs at least one area".into()
@@ -142,31 +149,29 @@ impl Validate for TaskSpec {
 impl Placement {
     /// The target position for `level`. Continuous uniform sampling inside the area (the
     /// code's finite candidate list is an implementation detail; docs/reference-model.md Q14).
-    pub fn position(&self, arena: &Arena, level: u32, rng: &mut Rng) -> (f64, f64) {
+    /// `None` when the arena has no food region to draw from, or none meets the area's window
+    /// in [`Placement::MAX_DRAWS`] draws.
+    pub fn position(&self, arena: &Arena, level: u32, rng: &mut Rng) -> Option<(f64, f64)> {
         match self {
-            Placement::Fixed([x, y]) => (*x, *y),
-            // An arena without regions is refused when the world is built.
-            Placement::Regions => arena.draw_food_candidate(rng).unwrap_or_default(),
+            Placement::Fixed([x, y]) => Some((*x, *y)),
+            Placement::Regions => arena.draw_food_candidate(rng),
             Placement::Areas(areas) => {
-                let Some(area) = areas.get(level as usize % areas.len().max(1)) else {
-                    return (0.0, 0.0);
-                };
+                let area = areas.get(level as usize % areas.len().max(1))?;
                 let (lo, hi) = area.window_deg();
-                // Rejection from the arena's regions; every window meets a region of the
-                // reference arenas, and the loop is bounded so that an impossible window
-                // cannot hang a run.
-                for _ in 0..100_000 {
-                    let Some((x, y)) = arena.draw_food_candidate(rng) else {
-                        break;
-                    };
+                // Rejection from the arena's regions; bounded, so that a window no region
+                // meets is an error rather than a hang.
+                for _ in 0..Self::MAX_DRAWS {
+                    let (x, y) = arena.draw_food_candidate(rng)?;
                     let angle = y.atan2(x).to_degrees();
                     if angle > lo && angle < hi {
-                        return (x, y);
+                        return Some((x, y));
                     }
                 }
-                let mid = (0.5 * (lo + hi)).to_radians();
-                (5.5 * mid.cos(), 5.5 * mid.sin())
+                None
             }
         }
     }
+
+    /// Draws from the food regions before an area's window counts as out of reach.
+    pub const MAX_DRAWS: usize = 100_000;
 }

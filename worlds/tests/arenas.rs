@@ -6,7 +6,7 @@ mod common;
 
 use brooks::nalgebra::Point2;
 use brooks::{Environment, MotorCommand, SeedTree};
-use brooks_worlds::arena::ArenaSpec;
+use brooks_worlds::arena::{ArenaSpec, FoodRegion};
 use brooks_worlds::classes::{reference, ObjectClass, ProceduralObject, WindowTable};
 use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource, Scene};
 use brooks_worlds::echo_bank::EchoBank;
@@ -81,7 +81,7 @@ fn targets_are_placed_in_the_arenas_food_regions_by_area() {
     let mut rng = SeedTree::new(1).rng();
     let p = Placement::Areas(vec![FoodArea::I, FoodArea::II, FoodArea::III, FoodArea::IV]);
     for level in 0..400 {
-        let (x, y) = p.position(&boxed, level, &mut rng);
+        let (x, y) = p.position(&boxed, level, &mut rng).unwrap();
         match level % 4 {
             0 => assert!((5.0..6.0).contains(&x) && y > 0.0 && y < x * 30f64.to_radians().tan()),
             1 => assert!((5.0..6.0).contains(&y) && x < 0.0 && -x < y * 30f64.to_radians().tan()),
@@ -91,11 +91,11 @@ fn targets_are_placed_in_the_arenas_food_regions_by_area() {
     }
     let t = Placement::Areas(vec![FoodArea::Tutorial]);
     for _ in 0..100 {
-        let (x, y) = t.position(&boxed, 0, &mut rng);
+        let (x, y) = t.position(&boxed, 0, &mut rng).unwrap();
         assert!((5.0..6.0).contains(&x) && y > 0.0 && y < 0.53);
     }
     for _ in 0..100 {
-        let (x, y) = p.position(&donut, 0, &mut rng);
+        let (x, y) = p.position(&donut, 0, &mut rng).unwrap();
         let r = x.hypot(y);
         assert!((6.0..7.0).contains(&r) && y > 0.0 && y.atan2(x) < 30f64.to_radians());
     }
@@ -103,7 +103,7 @@ fn targets_are_placed_in_the_arenas_food_regions_by_area() {
     // east and west 400 each, of 1840).
     let (mut north, n) = (0, 4000);
     for _ in 0..n {
-        let (x, y) = Placement::Regions.position(&boxed, 0, &mut rng);
+        let (x, y) = Placement::Regions.position(&boxed, 0, &mut rng).unwrap();
         let in_band = |v: f64| (5.0..6.0).contains(&v.abs());
         assert!(in_band(x) || in_band(y), "({x}, {y})");
         // The north band away from the corners, where no other region reaches.
@@ -114,6 +114,17 @@ fn targets_are_placed_in_the_arenas_food_regions_by_area() {
         (north as f64 - expected).abs() < 4.0 * expected.sqrt(),
         "{north} of {n}"
     );
+    // An area whose window no region meets is no position (an error at reset), not a guess.
+    let mut east_only = boxed.clone();
+    east_only
+        .food_regions
+        .retain(|r| matches!(r, FoodRegion::Rectangle { x_m, .. } if x_m[0] >= 5.0));
+    assert_eq!(east_only.food_regions.len(), 1);
+    let north_area = Placement::Areas(vec![FoodArea::II]);
+    assert_eq!(north_area.position(&east_only, 0, &mut rng), None);
+    let mut no_regions = boxed.clone();
+    no_regions.food_regions.clear();
+    assert_eq!(Placement::Regions.position(&no_regions, 0, &mut rng), None);
 }
 
 /// A bush: a class of a user's, with its own echo model (one broad reflector) and a table
@@ -301,4 +312,118 @@ fn a_world_replaces_its_objects_between_steps() {
     let err = env.set_arena(bad).unwrap_err().to_string();
     assert!(err.contains("object 0 has class 99"), "{err}");
     assert_eq!(env.objects().len(), 2);
+    // So is a food region that cannot be drawn from.
+    let mut empty_region = env.arena().clone();
+    empty_region.food_regions = vec![FoodRegion::Rectangle {
+        x_m: [1.0, 1.0],
+        y_m: [0.0, 1.0],
+        weight: 1,
+    }];
+    let err = env.set_arena(empty_region).unwrap_err().to_string();
+    assert!(err.contains("food_regions[0].x_m"), "{err}");
+}
+
+#[test]
+fn an_oriented_target_needs_its_facing_and_arena_objects_cannot_be_food() {
+    let mut classes = catalog().classes.as_ref().clone();
+    classes
+        .register(ObjectClass {
+            name: "dish".into(),
+            folder: "dish".into(),
+            aspects_deg: vec![-90, 0, 90],
+            ..reference::pole()
+        })
+        .unwrap();
+    let catalog = Catalog {
+        classes: Arc::new(classes),
+        arenas: catalog().arenas,
+    };
+    let text = std::fs::read_to_string(common::root().join("specs/experiments/box-maze.toml")).unwrap();
+    let dish = text.replace("class = \"pole\"", "class = \"dish\"");
+    let err = ExperimentSpec::parse(&dish, "dish.toml")
+        .unwrap()
+        .world(&catalog)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("task.target.orientation_deg") && err.contains("dish"),
+        "{err}"
+    );
+    let facing = dish.replace("role = \"food\",", "role = \"food\", orientation_deg = 180.0,");
+    let spec = ExperimentSpec::parse(&facing, "dish.toml").unwrap();
+    let world = spec.world(&catalog).unwrap();
+    assert_eq!(world.task.target.as_ref().and_then(|t| t.orientation_deg), Some(180.0));
+    // The placed target carries its facing into the world.
+    let bank = Arc::new(EchoBank::new(
+        catalog.classes.clone(),
+        Box::new(ProceduralSource::new(ProceduralConfig::default())),
+    ));
+    let env = EchoVr::new(&spec, &world, bank);
+    assert_eq!(env.objects().last().and_then(|o| o.orientation_deg), Some(180.0));
+    // An arena object touched as food would be captured at every step: refused by key.
+    let food_plants = text.replace("[run]", "contacts = { plant = \"food\" }\n\n[run]");
+    let err = ExperimentSpec::parse(&food_plants, "x.toml")
+        .unwrap()
+        .world(&catalog)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("task.contacts.plant") && err.contains("placed target"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_class_whose_windows_are_empty_or_past_the_recording_synthesises_without_panic() {
+    let mut classes = catalog().classes.as_ref().clone();
+    let windows = (2..=10)
+        .map(|i| {
+            let d = 0.25 * f64::from(i);
+            // Backwards, and far past the 7000 samples (10 m of travel).
+            let w = if i % 2 == 0 {
+                Window {
+                    start_m: d + 0.3,
+                    end_m: d - 0.2,
+                }
+            } else {
+                Window {
+                    start_m: 40.0,
+                    end_m: 45.0,
+                }
+            };
+            (d, w)
+        })
+        .collect();
+    classes
+        .register(ObjectClass {
+            windows: Arc::new(WindowTable { windows }),
+            ..bush()
+        })
+        .unwrap();
+    let classes = Arc::new(classes);
+    let mut synth = brooks_worlds::synthesis::EchoSynth::new(
+        Arc::new(EchoBank::new(
+            classes.clone(),
+            Box::new(ProceduralSource::new(ProceduralConfig::default())),
+        )),
+        brooks_worlds::synthesis::SynthConfig::default(),
+    );
+    let id = classes.resolve("bush").unwrap();
+    let mut wave = brooks_worlds::waveform::BinauralWaveform::zeros();
+    for distance in [0.6, 1.2, 2.3] {
+        let objects = [brooks_worlds::synthesis::Object {
+            position: Point2::new(distance, 0.0),
+            class: id,
+            orientation_deg: None,
+        }];
+        synth
+            .synthesize(
+                &brooks::Pose::new(0.0, 0.0, 0.0),
+                &objects,
+                &mut SeedTree::new(1).rng(),
+                &mut wave,
+            )
+            .unwrap();
+        assert!(wave.left.iter().chain(&wave.right).all(|v| v.is_finite()));
+    }
 }

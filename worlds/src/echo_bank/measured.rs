@@ -185,9 +185,13 @@ impl EchoSource for MeasuredSource {
                         let (s, e) = w.samples();
                         let placement = Placement::shift(w.start_m, file.distance_m, cell.distance_m, gain);
                         // The moved window replaces what the background row had there.
-                        let (to, n) = (placement.to, (e - s).min(SAMPLES.saturating_sub(placement.to)));
+                        // Clamped: a class's windows are a user's, and may be empty or reach
+                        // past the recording.
+                        let to = placement.to.min(SAMPLES);
+                        let n = e.saturating_sub(s).min(SAMPLES - to);
                         rec[to..to + n].iter_mut().for_each(|v| *v = 0.0);
-                        paste(&real[s..e.min(real.len())], placement, &mut rec);
+                        let end = e.min(real.len());
+                        paste(&real[s.min(end)..end], placement, &mut rec);
                     }
                 }
                 data.extend_from_slice(&rec);

@@ -208,7 +208,11 @@ impl EchoSynth {
         }
         class.windows.pieces(r_ref, r, pieces);
         for &Piece { from, len, placement } in pieces.iter() {
-            let n = len.min(out.left.len().saturating_sub(placement.to));
+            // A class's windows are a user's: a piece placed past the end is silent.
+            if placement.to >= out.left.len() {
+                continue;
+            }
+            let n = len.min(out.left.len() - placement.to);
             let gains = spreading.fill(placement, n);
             for (ear, dst) in [(Ear::Left, &mut out.left), (Ear::Right, &mut out.right)] {
                 let dst = &mut dst[placement.to..placement.to + n];
@@ -233,10 +237,10 @@ impl<'a> Reference<'a> {
     fn snippet(&self, ear: Ear, from: usize, n: usize) -> Snippet<'a> {
         let echo = self.cell.row(ear, self.row);
         let back = self.background.row(ear, self.bg_row);
-        let lo = from.saturating_sub(self.cell.start);
-        let m = n
-            .min(echo.len().saturating_sub(lo))
-            .min(back.len().saturating_sub(from));
+        // Clamped, so that a window starting past a recording's end is empty, not a panic.
+        let lo = from.saturating_sub(self.cell.start).min(echo.len());
+        let from = from.min(back.len());
+        let m = n.min(echo.len() - lo).min(back.len() - from);
         (&echo[lo..lo + m], &back[from..from + m], self.weight)
     }
 }

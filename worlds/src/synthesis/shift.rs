@@ -125,7 +125,9 @@ pub fn paste_difference(echo: &[f32], background: &[f32], placement: Placement, 
         .len()
         .min(background.len())
         .min(out.len().min(SAMPLES).saturating_sub(placement.to));
-    let dst = &mut out[placement.to..placement.to + n];
+    // A placement past the end pastes nothing (n is then 0).
+    let to = placement.to.min(out.len());
+    let dst = &mut out[to..to + n];
     if placement.spreading {
         for (k, d) in dst.iter_mut().enumerate() {
             let x = echo[k] as f64 - background[k] as f64;
