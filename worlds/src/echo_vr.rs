@@ -186,12 +186,12 @@ impl EchoVr {
     /// Change the task (target, food areas, levels, limits, rewards) and the start for later
     /// resets, in the middle of an episode if need be: a training curriculum does so without
     /// a reset (docs/reference-model.md §6). The current target stays where it is until it
-    /// is caught; only its class changes. A curriculum's phases share the arena and place a
+    /// is caught; only its class (and facing) changes. A curriculum's phases share the arena and place a
     /// target in every phase or in none.
     pub fn set_task(&mut self, task: &Task, start: &StartSpec) {
-        let target_class = task.target.as_ref().map(|t| t.class);
-        if let (Some(class), Some(i)) = (target_class, self.target_index()) {
-            self.objects[i].class = class;
+        if let (Some(target), Some(i)) = (task.target.as_ref(), self.target_index()) {
+            self.objects[i].class = target.class;
+            self.objects[i].orientation_deg = target.orientation_deg;
         }
         self.task = task.clone();
         self.start = *start;
