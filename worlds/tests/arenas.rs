@@ -8,8 +8,7 @@ use brooks::nalgebra::Point2;
 use brooks::{Environment, MotorCommand, SeedTree};
 use brooks_worlds::arena::{ArenaSpec, FoodRegion};
 use brooks_worlds::classes::{reference, ObjectClass, ProceduralObject, WindowTable};
-use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource, Scene};
-use brooks_worlds::echo_bank::EchoBank;
+use brooks_worlds::echo_bank::procedural::Scene;
 use brooks_worlds::echo_vr::EchoVr;
 use brooks_worlds::experiment::{Catalog, ExperimentSpec};
 use brooks_worlds::synthesis::windows::Window;
@@ -199,10 +198,7 @@ fn a_users_class_and_inline_arena_fly_without_editing_the_library() {
         err.contains("bush.toml") && err.contains("task.target.placement") && err.contains("has none"),
         "{err}"
     );
-    let bank = Arc::new(EchoBank::new(
-        catalog.classes.clone(),
-        Box::new(ProceduralSource::new(ProceduralConfig::default())),
-    ));
+    let bank = common::bank_of(catalog.classes.clone());
     let mut env = EchoVr::new(&spec, &world, bank);
     env.reset(3).unwrap();
     // Fly straight from the start (0, −5.5, east) at the line of bushes 1.5 m ahead: they are
@@ -235,13 +231,7 @@ fn a_users_class_and_inline_arena_fly_without_editing_the_library() {
         "{err}"
     );
     // The synthesiser hears a bush straight ahead.
-    let mut synth = brooks_worlds::synthesis::EchoSynth::new(
-        Arc::new(EchoBank::new(
-            catalog.classes.clone(),
-            Box::new(ProceduralSource::new(ProceduralConfig::default())),
-        )),
-        brooks_worlds::synthesis::SynthConfig::default(),
-    );
+    let mut synth = common::synth_of(catalog.classes.clone());
     let id = catalog.classes.resolve("bush").unwrap();
     let objects = [brooks_worlds::synthesis::Object {
         position: Point2::new(1.2, 0.0),
@@ -277,10 +267,7 @@ fn a_world_replaces_its_objects_between_steps() {
     let catalog = catalog();
     let spec = spec("box-maze");
     let world = spec.world(&catalog).unwrap();
-    let bank = Arc::new(EchoBank::new(
-        catalog.classes.clone(),
-        Box::new(ProceduralSource::new(ProceduralConfig::default())),
-    ));
+    let bank = common::bank_of(catalog.classes.clone());
     let mut env = EchoVr::new(&spec, &world, bank);
     env.reset(3).unwrap();
     let target = *env.objects().last().unwrap();
@@ -354,10 +341,7 @@ fn an_oriented_target_needs_its_facing_and_arena_objects_cannot_be_food() {
     let world = spec.world(&catalog).unwrap();
     assert_eq!(world.task.target.as_ref().and_then(|t| t.orientation_deg), Some(180.0));
     // The placed target carries its facing into the world.
-    let bank = Arc::new(EchoBank::new(
-        catalog.classes.clone(),
-        Box::new(ProceduralSource::new(ProceduralConfig::default())),
-    ));
+    let bank = common::bank_of(catalog.classes.clone());
     let env = EchoVr::new(&spec, &world, bank);
     assert_eq!(env.objects().last().and_then(|o| o.orientation_deg), Some(180.0));
     // An arena object touched as food would be captured at every step: refused by key.
@@ -401,13 +385,7 @@ fn a_class_whose_windows_are_empty_or_past_the_recording_synthesises_without_pan
         })
         .unwrap();
     let classes = Arc::new(classes);
-    let mut synth = brooks_worlds::synthesis::EchoSynth::new(
-        Arc::new(EchoBank::new(
-            classes.clone(),
-            Box::new(ProceduralSource::new(ProceduralConfig::default())),
-        )),
-        brooks_worlds::synthesis::SynthConfig::default(),
-    );
+    let mut synth = common::synth_of(classes.clone());
     let id = classes.resolve("bush").unwrap();
     let mut wave = brooks_worlds::waveform::BinauralWaveform::zeros();
     for distance in [0.6, 1.2, 2.3] {

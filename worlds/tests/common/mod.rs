@@ -47,6 +47,19 @@ pub fn bank() -> Arc<EchoBank> {
     .clone()
 }
 
+/// A fresh procedural bank over `classes` (a test's own registry).
+pub fn bank_of(classes: Arc<ClassRegistry>) -> Arc<EchoBank> {
+    Arc::new(EchoBank::new(
+        classes,
+        Box::new(ProceduralSource::new(ProceduralConfig::default())),
+    ))
+}
+
+/// A synthesiser with the default settings on a fresh procedural bank over `classes`.
+pub fn synth_of(classes: Arc<ClassRegistry>) -> brooks_worlds::synthesis::EchoSynth {
+    brooks_worlds::synthesis::EchoSynth::new(bank_of(classes), brooks_worlds::synthesis::SynthConfig::default())
+}
+
 /// `specs/experiments/<name>.toml`.
 pub fn spec(name: &str) -> ExperimentSpec {
     ExperimentSpec::load(&root().join(format!("specs/experiments/{name}.toml"))).unwrap_or_else(|e| panic!("{e}"))
