@@ -78,7 +78,7 @@ impl BatteryConfig {
             name: String::new(),
             episodes,
             seed,
-            rules: EpisodeRules::capped(u64::MAX),
+            rules: EpisodeRules::default(),
             trace: TraceMode::None,
             trace_percepts: false,
             discards: false,

@@ -126,6 +126,25 @@ fn targets_are_placed_in_the_arenas_food_regions_by_area() {
     assert_eq!(Placement::Regions.position(&no_regions, 0, &mut rng), None);
 }
 
+/// The reference catalog with a user's class added.
+fn catalog_with(class: ObjectClass) -> Catalog {
+    let mut classes = catalog().classes.as_ref().clone();
+    classes.register(class).unwrap();
+    Catalog {
+        classes: Arc::new(classes),
+        arenas: catalog().arenas,
+    }
+}
+
+/// Why the world of an experiment's `text` cannot be built.
+fn world_error(text: &str, origin: &str, catalog: &Catalog) -> String {
+    ExperimentSpec::parse(text, origin)
+        .unwrap()
+        .world(catalog)
+        .unwrap_err()
+        .to_string()
+}
+
 /// A bush: a class of a user's, with its own echo model (one broad reflector) and a table
 /// of windows. Nothing of `brooks-worlds` is edited to fly it.
 struct Bush;
@@ -169,12 +188,7 @@ fn bush() -> ObjectClass {
 
 #[test]
 fn a_users_class_and_inline_arena_fly_without_editing_the_library() {
-    let mut classes = catalog().classes.as_ref().clone();
-    classes.register(bush()).unwrap();
-    let catalog = Catalog {
-        classes: Arc::new(classes),
-        arenas: catalog().arenas,
-    };
+    let catalog = catalog_with(bush());
     let text = std::fs::read_to_string(common::root().join("specs/experiments/box-maze.toml"))
         .unwrap()
         .replace(
@@ -189,11 +203,7 @@ fn a_users_class_and_inline_arena_fly_without_editing_the_library() {
         ", food_regions = [{ kind = \"rectangle\", x_m = [5.0, 6.0], y_m = [0.0, 1.0], weight = 1 }]",
         "",
     );
-    let err = ExperimentSpec::parse(&bare, "bush.toml")
-        .unwrap()
-        .world(&catalog)
-        .unwrap_err()
-        .to_string();
+    let err = world_error(&bare, "bush.toml", &catalog);
     assert!(
         err.contains("bush.toml") && err.contains("task.target.placement") && err.contains("has none"),
         "{err}"
@@ -219,11 +229,7 @@ fn a_users_class_and_inline_arena_fly_without_editing_the_library() {
     );
     // An unknown class in an arena names the key and what is registered.
     let bad = text.replace("class = \"bush\"", "class = \"busch\"");
-    let err = ExperimentSpec::parse(&bad, "bush.toml")
-        .unwrap()
-        .world(&catalog)
-        .unwrap_err()
-        .to_string();
+    let err = world_error(&bad, "bush.toml", &catalog);
     assert!(
         err.contains("bush.toml")
             && err.contains("arena.objects[0].class")
@@ -312,26 +318,15 @@ fn a_world_replaces_its_objects_between_steps() {
 
 #[test]
 fn an_oriented_target_needs_its_facing_and_arena_objects_cannot_be_food() {
-    let mut classes = catalog().classes.as_ref().clone();
-    classes
-        .register(ObjectClass {
-            name: "dish".into(),
-            folder: "dish".into(),
-            aspects_deg: vec![-90, 0, 90],
-            ..reference::pole()
-        })
-        .unwrap();
-    let catalog = Catalog {
-        classes: Arc::new(classes),
-        arenas: catalog().arenas,
-    };
+    let catalog = catalog_with(ObjectClass {
+        name: "dish".into(),
+        folder: "dish".into(),
+        aspects_deg: vec![-90, 0, 90],
+        ..reference::pole()
+    });
     let text = std::fs::read_to_string(common::root().join("specs/experiments/box-maze.toml")).unwrap();
     let dish = text.replace("class = \"pole\"", "class = \"dish\"");
-    let err = ExperimentSpec::parse(&dish, "dish.toml")
-        .unwrap()
-        .world(&catalog)
-        .unwrap_err()
-        .to_string();
+    let err = world_error(&dish, "dish.toml", &catalog);
     assert!(
         err.contains("task.target.orientation_deg") && err.contains("dish"),
         "{err}"
@@ -346,11 +341,7 @@ fn an_oriented_target_needs_its_facing_and_arena_objects_cannot_be_food() {
     assert_eq!(env.objects().last().and_then(|o| o.orientation_deg), Some(180.0));
     // An arena object touched as food would be captured at every step: refused by key.
     let food_plants = text.replace("[run]", "contacts = { plant = \"food\" }\n\n[run]");
-    let err = ExperimentSpec::parse(&food_plants, "x.toml")
-        .unwrap()
-        .world(&catalog)
-        .unwrap_err()
-        .to_string();
+    let err = world_error(&food_plants, "x.toml", &catalog);
     assert!(
         err.contains("task.contacts.plant") && err.contains("placed target"),
         "{err}"
@@ -359,7 +350,6 @@ fn an_oriented_target_needs_its_facing_and_arena_objects_cannot_be_food() {
 
 #[test]
 fn a_class_whose_windows_are_empty_or_past_the_recording_synthesises_without_panic() {
-    let mut classes = catalog().classes.as_ref().clone();
     let windows = (2..=10)
         .map(|i| {
             let d = 0.25 * f64::from(i);
@@ -378,13 +368,11 @@ fn a_class_whose_windows_are_empty_or_past_the_recording_synthesises_without_pan
             (d, w)
         })
         .collect();
-    classes
-        .register(ObjectClass {
-            windows: Arc::new(WindowTable { windows }),
-            ..bush()
-        })
-        .unwrap();
-    let classes = Arc::new(classes);
+    let classes = catalog_with(ObjectClass {
+        windows: Arc::new(WindowTable { windows }),
+        ..bush()
+    })
+    .classes;
     let mut synth = common::synth_of(classes.clone());
     let id = classes.resolve("bush").unwrap();
     let mut wave = brooks_worlds::waveform::BinauralWaveform::zeros();
