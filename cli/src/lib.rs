@@ -12,3 +12,4 @@ pub mod replay;
 pub mod reproduce;
 pub mod run;
 pub mod train;
+pub mod view;

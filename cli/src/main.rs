@@ -3,7 +3,7 @@
 //! Thin by design: each subcommand parses its flags, calls the libraries and prints. Errors
 //! become one line on stderr and exit code 1 (2 for bad usage, from clap).
 
-use brooks_cli::{bench, compare, demo, echo, policy, replay, reproduce, run, train};
+use brooks_cli::{bench, compare, demo, echo, policy, replay, reproduce, run, train, view};
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -38,6 +38,8 @@ enum Command {
     Echo(echo::EchoArgs),
     /// Time the hot paths in this process.
     Bench(bench::BenchArgs),
+    /// See an episode of a trace in the browser: one self-contained HTML page, or served.
+    View(view::ViewArgs),
     /// Run the bat's loops on the toy corridor world under several arbiters and print outcome rates.
     Demo(demo::DemoArgs),
 }
@@ -58,6 +60,7 @@ fn main() -> ExitCode {
         Command::Policy(args) => policy::run(&args),
         Command::Echo(args) => echo::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::View(args) => view::run(&args),
         Command::Demo(args) => demo::run(&args),
     };
     match result {

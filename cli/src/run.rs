@@ -36,6 +36,10 @@ pub struct RunArgs {
     /// Write every episode's JSON Lines trace here.
     #[arg(long)]
     trace: Option<PathBuf>,
+    /// Also record each step's percept (both ears' envelopes) in the trace, for `brooks view`'s
+    /// ears and echo waterfall; traces grow about fourfold.
+    #[arg(long, requires = "trace")]
+    trace_percepts: bool,
     /// Print one JSON object as the last line of stdout.
     #[arg(long)]
     json: bool,
@@ -63,6 +67,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
     .to_label();
     if args.trace.is_some() {
         config.trace = TraceMode::All;
+        config.trace_percepts = args.trace_percepts;
     }
     let started = Instant::now();
     let report = bat.battery(&spec, bank, &choice, &config)?;

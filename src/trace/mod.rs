@@ -4,6 +4,8 @@
 //! `reset` line (the world's info at the start), one `step` line per step, one `end` line. The sink is a type parameter of the runner, so
 //! [`NoTrace`] compiles to nothing on the hot path (after bonsai's tracer).
 
+pub mod read;
+
 use crate::arbiter::Decision;
 use crate::lifecycle::LifecycleEvent;
 use crate::motor::MotorCommand;

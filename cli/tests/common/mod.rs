@@ -1,0 +1,48 @@
+//! What the viewer's end-to-end tests share: the binary and a `brooks view --serve` process.
+// Each test crate that includes this module uses a part of it.
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+
+pub fn brooks() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_brooks"))
+}
+
+/// `brooks view --serve TRACES`, stopped when the test ends, passed or failed.
+pub struct Server {
+    child: Child,
+    /// The address it printed, `http://127.0.0.1:PORT/`.
+    pub url: String,
+    pub port: u16,
+}
+
+impl Server {
+    pub fn start(traces: &[&Path]) -> Self {
+        let mut child = brooks()
+            .args(["view", "--serve"])
+            .args(traces)
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let url = line
+            .split_whitespace()
+            .find(|w| w.starts_with("http://127.0.0.1:"))
+            .unwrap_or_else(|| panic!("no address printed: {line}"))
+            .to_string();
+        let port = url["http://127.0.0.1:".len()..].trim_end_matches('/').parse().unwrap();
+        Self { child, url, port }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
