@@ -151,6 +151,17 @@ fn bad_traces_get_an_error_naming_the_file_and_line() {
         assert!(stderr.contains(expected), "{name}: {stderr}");
         assert!(!path.with_extension("html").exists(), "{name}: a page was written");
     }
+    // An episode the trace does not have is named, with those it has.
+    let path = dir.path().join("good.jsonl");
+    std::fs::write(&path, &good).unwrap();
+    let out = brooks()
+        .arg("view")
+        .arg(&path)
+        .args(["--episode", "9"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("no episode 9 (it has 0)"), "{stderr}");
 }
 
 /// One HTTP/1.0 GET on 127.0.0.1 (the response's status line and body; 1.0, so that the body

@@ -238,13 +238,15 @@ pub fn build(
     }
     let selected = match episode {
         Some(k) => {
-            if !traces[0].episodes.iter().any(|e| e.summary.episode == k) {
-                let ks: Vec<String> = traces[0]
-                    .episodes
-                    .iter()
-                    .map(|e| e.summary.episode.to_string())
-                    .collect();
-                return Err(format!("{}: no episode {k} (it has {})", traces[0].display(), ks.join(", ")).into());
+            let numbers: Vec<u64> = traces[0].episodes.iter().map(|e| e.summary.episode).collect();
+            if !numbers.contains(&k) {
+                let has = match numbers.as_slice() {
+                    [first, .., last] if numbers.len() > 8 => {
+                        format!("{} episodes, from {first} to {last}", numbers.len())
+                    }
+                    few => few.iter().map(u64::to_string).collect::<Vec<_>>().join(", "),
+                };
+                return Err(format!("{}: no episode {k} (it has {has})", traces[0].display()).into());
             }
             k
         }
