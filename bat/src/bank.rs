@@ -83,15 +83,22 @@ impl BankSpec {
 
     /// The bank of `classes` with its lazy cache, ready for synthesis; `seed` seeds the
     /// procedural source.
+    ///
+    /// The procedural bank is shared: within a process while one is alive, and across
+    /// processes through the disk cache of [`crate::bank_cache`] (results are the same bits).
     pub fn open(&self, classes: &Arc<ClassRegistry>, seed: u64) -> Result<Arc<EchoBank>, BatError> {
-        let source = self.source(
-            classes,
-            ProceduralConfig {
-                seed,
-                ..ProceduralConfig::default()
-            },
-        )?;
-        Ok(Arc::new(EchoBank::new(classes.clone(), source)))
+        let config = ProceduralConfig {
+            seed,
+            ..ProceduralConfig::default()
+        };
+        let source = self.source(classes, config.clone())?;
+        if *self != BankSpec::Procedural {
+            return Ok(Arc::new(EchoBank::new(classes.clone(), source)));
+        }
+        let key = crate::bank_cache::key(&config, classes, source.grid());
+        Ok(crate::bank_cache::shared(&key, || {
+            EchoBank::new(classes.clone(), source)
+        }))
     }
 }
 

@@ -39,6 +39,7 @@
 
 pub mod assembly;
 pub mod bank;
+pub mod bank_cache;
 pub mod battery;
 mod error;
 pub mod experiments;

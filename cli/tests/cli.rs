@@ -393,3 +393,55 @@ fn a_run_over_arena_and_coordinate_files_replays_from_anywhere() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+/// The procedural bank's disk cache changes speed, not results: a run that writes the
+/// snapshot, one that reads it and one without the cache give the same trace, byte for byte.
+#[test]
+fn the_bank_cache_gives_the_same_traces_as_no_cache() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/experiments/box-maze.toml");
+    let run = |name: &str, cache: Option<&std::path::Path>| -> Vec<u8> {
+        let trace = dir.path().join(format!("{name}.jsonl"));
+        let mut cmd = brooks();
+        cmd.args([
+            "run",
+            spec,
+            "--arbiter",
+            "rule",
+            "--episodes",
+            "3",
+            "--seed",
+            "4",
+            "--trace",
+        ])
+        .arg(&trace);
+        match cache {
+            Some(folder) => cmd.env("BROOKS_CACHE_DIR", folder).env_remove("BROOKS_BANK_CACHE"),
+            None => cmd.env("BROOKS_BANK_CACHE", "off"),
+        };
+        let out = cmd.output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        std::fs::read(trace).unwrap()
+    };
+    let folder = dir.path().join("cache");
+    let uncached = run("uncached", None);
+    let writing = run("writing", Some(&folder));
+    let snapshots: Vec<_> = std::fs::read_dir(&folder)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    assert_eq!(snapshots.len(), 1, "{snapshots:?}");
+    let reading = run("reading", Some(&folder));
+    assert!(uncached == writing && writing == reading, "the traces differ");
+    // A damaged snapshot is rebuilt, with the same result.
+    let mut bytes = std::fs::read(&snapshots[0]).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0xff;
+    std::fs::write(&snapshots[0], &bytes).unwrap();
+    assert!(run("damaged", Some(&folder)) == uncached);
+    assert!(
+        std::fs::read(&snapshots[0]).unwrap() != bytes,
+        "the damaged snapshot was not replaced"
+    );
+}

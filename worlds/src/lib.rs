@@ -31,3 +31,7 @@ pub mod synthesis;
 pub mod task;
 pub mod toy;
 pub mod waveform;
+
+/// A fingerprint of this crate's source as built (see `build.rs`): caches of what the code
+/// computes (echo-bank snapshots) carry it, and are rebuilt when it differs.
+pub const SOURCE_FINGERPRINT: &str = env!("BROOKS_WORLDS_SOURCE_FINGERPRINT");

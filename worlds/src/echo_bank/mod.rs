@@ -15,6 +15,7 @@
 pub mod layout;
 pub mod measured;
 pub mod procedural;
+pub mod snapshot;
 
 use crate::classes::{ClassId, ClassRegistry, ObjectClass};
 use crate::npy::{Matrix, NpyError};
@@ -343,21 +344,19 @@ impl EchoBank {
             .ok_or_else(|| BankError::OffGrid {
                 cell: cell.describe(&self.classes),
             })?;
-        let slot = self.cells[index].get_or_init(|| {
-            let class = self.classes.class(cell.class);
-            let rec = self.source.recordings(class, cell)?;
-            let (start, end) = class.windows.span(cell.distance_m);
-            Ok(Arc::new(CachedCell::from_recordings(
-                &cell.describe(&self.classes),
-                &rec,
-                start,
-                end,
-            )?))
-        });
+        let slot = self.cells[index].get_or_init(|| Ok(Arc::new(self.build_cell(cell)?)));
         match slot {
             Ok(c) => Ok(c.as_ref()),
             Err(e) => Err(e.clone()),
         }
+    }
+
+    /// A cell as the source gives it, kept to the samples its class's synthesis reads.
+    fn build_cell(&self, cell: CellId) -> Result<CachedCell, BankError> {
+        let class = self.classes.class(cell.class);
+        let rec = self.source.recordings(class, cell)?;
+        let (start, end) = class.windows.span(cell.distance_m);
+        CachedCell::from_recordings(&cell.describe(&self.classes), &rec, start, end)
     }
 
     /// Build every cell now, on all cores (each is a pure function of the source, so the
