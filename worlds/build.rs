@@ -1,5 +1,5 @@
 //! A fingerprint of this crate's source, for caches of what the code computes (echo-bank
-//! snapshots): any edit of a file under `src/` gives another fingerprint, so that a cache
+//! snapshots): any edit of a Rust file under `src/` gives another fingerprint, so that a cache
 //! built by other code is never taken for this code's. FNV-1a over the sorted paths and
 //! contents: a change detector, not a security measure, and it needs no dependency.
 
@@ -9,9 +9,12 @@ fn files(dir: &Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else { return };
     for entry in entries.flatten() {
         let path = entry.path();
-        if path.is_dir() {
+        // Not through symbolic links (a loop would never end); only Rust files, so that an
+        // editor's swap file does not change the fingerprint.
+        let Ok(kind) = entry.file_type() else { continue };
+        if kind.is_dir() {
             files(&path, out);
-        } else {
+        } else if kind.is_file() && path.extension().is_some_and(|e| e == "rs") {
             out.push(path);
         }
     }

@@ -1,10 +1,8 @@
 //! End-to-end tests of the `brooks` binary.
 
-use std::process::Command;
+mod common;
 
-fn brooks() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_brooks"))
-}
+use common::brooks;
 
 fn last_json_line(stdout: &[u8]) -> serde_json::Value {
     let text = String::from_utf8_lossy(stdout);
@@ -400,7 +398,7 @@ fn a_run_over_arena_and_coordinate_files_replays_from_anywhere() {
 fn the_bank_cache_gives_the_same_traces_as_no_cache() {
     let dir = tempfile::tempdir().unwrap();
     let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/../specs/experiments/box-maze.toml");
-    let run = |name: &str, cache: Option<&std::path::Path>| -> Vec<u8> {
+    let run = |name: &str, cache: Option<&std::path::Path>| -> (Vec<u8>, String) {
         let trace = dir.path().join(format!("{name}.jsonl"));
         let mut cmd = brooks();
         cmd.args([
@@ -419,27 +417,37 @@ fn the_bank_cache_gives_the_same_traces_as_no_cache() {
             Some(folder) => cmd.env("BROOKS_CACHE_DIR", folder).env_remove("BROOKS_BANK_CACHE"),
             None => cmd.env("BROOKS_BANK_CACHE", "off"),
         };
-        let out = cmd.output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        std::fs::read(trace).unwrap()
+        // The cache says at `info` what it did.
+        let out = cmd.env("BROOKS_LOG", "brooks_bat=info").output().unwrap();
+        let log = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "{log}");
+        (std::fs::read(trace).unwrap(), log)
     };
     let folder = dir.path().join("cache");
-    let uncached = run("uncached", None);
-    let writing = run("writing", Some(&folder));
+    let (uncached, log) = run("uncached", None);
+    assert!(!log.contains("echo bank"), "{log}");
+    let (writing, log) = run("writing", Some(&folder));
+    assert!(log.contains("echo bank built and written"), "{log}");
     let snapshots: Vec<_> = std::fs::read_dir(&folder)
         .unwrap()
         .flatten()
         .map(|e| e.path())
         .collect();
     assert_eq!(snapshots.len(), 1, "{snapshots:?}");
-    let reading = run("reading", Some(&folder));
+    let (reading, log) = run("reading", Some(&folder));
+    assert!(log.contains("echo bank read from"), "{log}");
     assert!(uncached == writing && writing == reading, "the traces differ");
     // A damaged snapshot is rebuilt, with the same result.
     let mut bytes = std::fs::read(&snapshots[0]).unwrap();
     let middle = bytes.len() / 2;
     bytes[middle] ^= 0xff;
     std::fs::write(&snapshots[0], &bytes).unwrap();
-    assert!(run("damaged", Some(&folder)) == uncached);
+    let (damaged, log) = run("damaged", Some(&folder));
+    assert!(
+        log.contains("checksum") && log.contains("echo bank built and written"),
+        "{log}"
+    );
+    assert!(damaged == uncached);
     assert!(
         std::fs::read(&snapshots[0]).unwrap() != bytes,
         "the damaged snapshot was not replaced"

@@ -6,13 +6,12 @@
 
 use brooks_worlds::npy::{self, Matrix};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
 
 fn brooks(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_brooks"))
-        .args(args)
-        .output()
-        .expect("the brooks binary runs")
+    common::brooks().args(args).output().expect("the brooks binary runs")
 }
 
 fn stderr(out: &Output) -> String {

@@ -3,11 +3,9 @@
 
 use serde_json::Value;
 use std::path::Path;
-use std::process::Command;
+mod common;
 
-fn brooks() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_brooks"))
-}
+use common::brooks;
 
 /// A reproduction at 0.4 % of the paper's episode counts with the oracle arbiter (which
 /// needs no trained policy and succeeds often enough for the heat map's successes-only rule).

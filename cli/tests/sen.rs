@@ -1,11 +1,9 @@
 //! End-to-end tests of the SEN commands: train, resume, policy inspect, run --policy.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn brooks() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_brooks"))
-}
+use common::brooks;
 
 fn fixture(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(name)

@@ -1,4 +1,5 @@
-//! What the viewer's end-to-end tests share: the binary and a `brooks view --serve` process.
+//! What the end-to-end tests of the binary share: the binary, with an echo-bank cache of the
+//! tests' own, and a `brooks view --serve` process.
 // Each test crate that includes this module uses a part of it.
 #![allow(dead_code)]
 
@@ -6,8 +7,15 @@ use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
+/// The binary, with the procedural bank's disk cache in the build's temporary folder: the
+/// tests share one snapshot and never touch the user's cache (a test may set its own).
 pub fn brooks() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_brooks"))
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_brooks"));
+    cmd.env(
+        "BROOKS_CACHE_DIR",
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join("bank-cache"),
+    );
+    cmd
 }
 
 /// `brooks view --serve TRACES`, stopped when the test ends, passed or failed.

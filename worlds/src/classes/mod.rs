@@ -158,6 +158,14 @@ pub trait EchoWindows: Send + Sync {
 /// ```
 pub trait ProceduralObject: Send + Sync {
     fn reflections(&self, scene: &mut Scene<'_>);
+
+    /// What this model's echoes depend on beyond the generator's settings (which the bank's
+    /// key holds), as a stable string: say it, and banks of the class may be cached on disk
+    /// between processes. `None` (the default): the model's echoes are built in every
+    /// process, and banks are shared within a process only with this very model.
+    fn cache_key(&self) -> Option<String> {
+        None
+    }
 }
 
 /// The background: no object, the whole recording read.
@@ -180,6 +188,10 @@ impl EchoWindows for Background {
 
 impl ProceduralObject for Background {
     fn reflections(&self, _scene: &mut Scene<'_>) {}
+    // No parameters of its own; its code is in this crate's source fingerprint.
+    fn cache_key(&self) -> Option<String> {
+        Some("background".into())
+    }
 }
 
 /// A class as registered.

@@ -168,6 +168,12 @@ impl EchoWindows for PoleWindows {
 pub struct PoleReflector;
 
 impl ProceduralObject for PoleReflector {
+    // Its parameters are the generator's (`ProceduralConfig::pole`), its code in this crate's
+    // source fingerprint.
+    fn cache_key(&self) -> Option<String> {
+        Some("pole reflector".into())
+    }
+
     fn reflections(&self, scene: &mut Scene<'_>) {
         let pole = scene.config().pole;
         let mut rng = scene.cell_rng("pole");
@@ -187,6 +193,11 @@ impl ProceduralObject for PoleReflector {
 pub struct Foliage;
 
 impl ProceduralObject for Foliage {
+    // As for the pole: parameters in `ProceduralConfig::plant`, code in the fingerprint.
+    fn cache_key(&self) -> Option<String> {
+        Some("foliage".into())
+    }
+
     fn reflections(&self, scene: &mut Scene<'_>) {
         let p = scene.config().plant;
         let mut rng = scene.repeat_rng("plant");

@@ -6,8 +6,9 @@
 //! - its SHA-256 must match its content (a torn or damaged file);
 //! - its key must be the caller's (what the cells were built from: source, classes, code);
 //! - every cell must have the shape the bank's classes give it;
-//! - and two cells of every class are built again and must equal the file's bit for bit, so
-//!   that a change of a class's echo model that the key cannot see is caught too.
+//! - every cell of a class must have the same number of repeats, and four cells of every
+//!   class are built again and must equal the file's bit for bit: a last guard against a
+//!   change the key cannot see.
 //!
 //! Only then does the bank take the cells; any failure leaves the bank as it was (lazy).
 //!
@@ -16,6 +17,7 @@
 //! right samples (f32, rows × len each), and last the SHA-256 of everything before it.
 
 use super::{BankError, CachedCell, EchoBank};
+use crate::waveform::SAMPLES;
 use sha2::{Digest, Sha256};
 use std::io::Write;
 use std::path::Path;
@@ -92,11 +94,17 @@ impl EchoBank {
     /// Build every cell not built yet, and write them all to `path` with `key` (what they were
     /// built from). The file appears whole or not at all (written beside it, then renamed).
     pub fn save_snapshot(&self, path: &Path, key: &str) -> Result<(), SnapshotError> {
-        self.warm()?;
         let io = |source| SnapshotError::Io {
             path: path.display().to_string(),
             source,
         };
+        // Where it cannot be written, say so before spending seconds building every cell.
+        let tmp = path.with_extension(format!("tmp-{}", std::process::id()));
+        let mut file = std::fs::File::create(&tmp).map_err(io)?;
+        if let Err(e) = self.warm() {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e.into());
+        }
         let cells = self.grid().cells(&self.classes);
         let mut out = Vec::with_capacity(self.cached_bytes() + 64 * cells.len() + key.len() + 64);
         out.extend_from_slice(MAGIC);
@@ -104,7 +112,13 @@ impl EchoBank {
         out.extend_from_slice(key.as_bytes());
         out.extend_from_slice(&(cells.len() as u64).to_le_bytes());
         for &cell in &cells {
-            let c = self.cell(cell)?;
+            let c = match self.cell(cell) {
+                Ok(c) => c,
+                Err(e) => {
+                    let _ = std::fs::remove_file(&tmp);
+                    return Err(e.into());
+                }
+            };
             for v in [c.rows, c.start, c.len] {
                 out.extend_from_slice(&(v as u64).to_le_bytes());
             }
@@ -114,11 +128,8 @@ impl EchoBank {
         }
         let digest = Sha256::digest(&out);
         out.extend_from_slice(&digest);
-        let tmp = path.with_extension(format!("tmp-{}", std::process::id()));
-        let written = std::fs::File::create(&tmp).and_then(|mut f| {
-            f.write_all(&out)?;
-            f.sync_all()
-        });
+        let written = file.write_all(&out).and_then(|()| file.sync_all());
+        drop(file);
         if let Err(e) = written.and_then(|()| std::fs::rename(&tmp, path)) {
             let _ = std::fs::remove_file(&tmp);
             return Err(io(e));
@@ -131,10 +142,20 @@ impl EchoBank {
     /// error the bank is unchanged.
     pub fn load_snapshot(&self, path: &Path, key: &str) -> Result<(), SnapshotError> {
         let shown = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| SnapshotError::Io {
+        let io = |source| SnapshotError::Io {
             path: shown.clone(),
             source,
-        })?;
+        };
+        // Every cell at its full length, both ears, a few dozen repeats: far above any bank.
+        let most = 32 * 8 * SAMPLES as u64 * self.grid().cells(&self.classes).len() as u64 + (1 << 20);
+        let size = std::fs::metadata(path).map_err(io)?.len();
+        if size > most {
+            return Err(SnapshotError::Format {
+                path: shown,
+                reason: format!("{size} bytes, more than a bank of these classes can hold"),
+            });
+        }
+        let bytes = std::fs::read(path).map_err(io)?;
         let format = |reason: &str| SnapshotError::Format {
             path: shown.clone(),
             reason: reason.to_string(),
@@ -172,7 +193,7 @@ impl EchoBank {
             let (rows, start, len) = (f.usize("rows")?, f.usize("start")?, f.usize("len")?);
             let class = self.classes.class(cell.class);
             let (s, e) = class.windows.span(cell.distance_m);
-            let e = e.min(crate::waveform::SAMPLES);
+            let e = e.min(SAMPLES);
             if rows == 0 || start != s.min(e) || len != e - s.min(e) {
                 return Err(format(&format!(
                     "cell {} has another shape than its class gives",
@@ -193,11 +214,20 @@ impl EchoBank {
         if f.at != body.len() {
             return Err(format("bytes after the last cell"));
         }
-        // The first and last cell of every class, built again from the source.
+        // Cells of every class built again from the source and compared bit for bit: its
+        // first and last, and two more the file's digest picks (another file, other cells).
+        // Every cell of a class must have the repeats those have (synthesis draws among them).
         for (id, _) in self.classes.iter() {
             let of_class: Vec<usize> = (0..cells.len()).filter(|&i| cells[i].class == id).collect();
-            for &i in [of_class.first(), of_class.last()].into_iter().flatten() {
-                if self.build_cell(cells[i])? != loaded[i] {
+            let Some(&last) = of_class.last() else { continue };
+            let pick = |b: usize| {
+                let v = u16::from_le_bytes([digest[2 * b], digest[2 * b + 1]]) as usize;
+                of_class[v % of_class.len()]
+            };
+            let mut rows = None;
+            for i in [of_class[0], last, pick(id.index() % 8), pick((id.index() + 4) % 8)] {
+                let fresh = self.build_cell(cells[i])?;
+                if !same_bits(&fresh, &loaded[i]) {
                     return Err(SnapshotError::Stale {
                         path: shown,
                         reason: format!(
@@ -206,6 +236,16 @@ impl EchoBank {
                         ),
                     });
                 }
+                rows = Some(fresh.rows);
+            }
+            if let Some(i) = of_class.iter().copied().find(|&i| Some(loaded[i].rows) != rows) {
+                return Err(SnapshotError::Stale {
+                    path: shown,
+                    reason: format!(
+                        "cell {} has another number of repeats",
+                        cells[i].describe(&self.classes)
+                    ),
+                });
             }
         }
         for (cell, c) in cells.iter().zip(loaded) {
@@ -216,6 +256,12 @@ impl EchoBank {
         }
         Ok(())
     }
+}
+
+/// Equal down to the sign of a zero and the payload of a NaN.
+fn same_bits(a: &CachedCell, b: &CachedCell) -> bool {
+    let bits = |c: &CachedCell| c.left.iter().chain(&c.right).map(|v| v.to_bits()).collect::<Vec<_>>();
+    (a.rows, a.start, a.len) == (b.rows, b.start, b.len) && bits(a) == bits(b)
 }
 
 #[cfg(test)]
