@@ -4,42 +4,14 @@
 mod common;
 
 use brooks::trace::read::TraceReader;
-use common::{brooks, Server};
+use common::{brooks, fixture_trace, Server};
 use std::io::{BufReader, Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
 
-fn fixture(name: &str) -> String {
-    format!("{}/tests/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))
-}
-
-/// A fresh trace of `episodes` box-maze episodes under `arbiter`.
+/// A fresh trace of `episodes` episodes of the fixture under `arbiter`.
 fn trace(dir: &Path, arbiter: &str, episodes: u32, percepts: bool) -> PathBuf {
-    trace_and_rates(dir, arbiter, episodes, percepts).0
-}
-
-/// The trace, and the label rates `brooks run --json` printed for it.
-fn trace_and_rates(dir: &Path, arbiter: &str, episodes: u32, percepts: bool) -> (PathBuf, serde_json::Value) {
-    let path = dir.join(format!("{}.jsonl", arbiter.replace(':', "-")));
-    let mut cmd = brooks();
-    cmd.args([
-        "run",
-        &fixture("box-maze-long.toml"),
-        "--arbiter",
-        arbiter,
-        "--seed",
-        "1",
-    ])
-    .args(["--episodes", &episodes.to_string(), "--json", "--trace"])
-    .arg(&path);
-    if percepts {
-        cmd.arg("--trace-percepts");
-    }
-    let out = cmd.output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let json = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
-    (path, json)
+    fixture_trace(dir, arbiter, episodes, percepts).0
 }
 
 /// The JSON between `<script type="application/json" id="brooks-data">` and `</script>`.
@@ -52,7 +24,7 @@ fn inline_data(page: &str) -> serde_json::Value {
 #[test]
 fn a_page_holds_every_episode_of_a_fresh_trace_and_its_steps() {
     let dir = tempfile::tempdir().unwrap();
-    let (path, run) = trace_and_rates(dir.path(), "rule", 3, false);
+    let (path, run) = fixture_trace(dir.path(), "rule", 3, false);
     let out_file = dir.path().join("page.html");
     let out = brooks()
         .arg("view")

@@ -12,7 +12,7 @@
 mod common;
 
 use brooks::trace::read::{RecordedEpisode, TraceReader};
-use common::{brooks, Server};
+use common::{brooks, fixture_trace, Server};
 use serde_json::{json, Value};
 use std::io::BufReader;
 use std::net::TcpListener;
@@ -52,24 +52,7 @@ fn run_ok(cmd: &mut Command) -> String {
 }
 
 fn fresh_trace(dir: &Path, arbiter: &str) -> (PathBuf, Vec<RecordedEpisode>) {
-    let spec = format!("{}/tests/fixtures/box-maze-long.toml", env!("CARGO_MANIFEST_DIR"));
-    let path = dir.join(format!("{}.jsonl", arbiter.replace(':', "-")));
-    run_ok(
-        brooks()
-            .args([
-                "run",
-                &spec,
-                "--arbiter",
-                arbiter,
-                "--episodes",
-                "3",
-                "--seed",
-                "1",
-                "--trace-percepts",
-                "--trace",
-            ])
-            .arg(&path),
-    );
+    let (path, _) = fixture_trace(dir, arbiter, 3, true);
     let file = std::fs::File::open(&path).unwrap();
     let episodes = TraceReader::new(BufReader::new(file), path.display().to_string())
         .collect::<Result<Vec<_>, _>>()

@@ -78,18 +78,15 @@ impl IndexedTrace {
         }
     }
 
-    /// The run context of an episode's header label (built once per distinct label).
-    fn context_of(&mut self, episode: &RecordedEpisode) -> &RunContext {
-        let path = self.display();
-        self.context
-            .entry(episode.header.label.clone())
-            .or_insert_with(|| RunContext::of_label(&episode.header.label, &path))
-    }
-
-    /// Convert a recorded episode of this trace (number `trace` on the page).
+    /// Convert a recorded episode of this trace (number `trace` on the page), with the run
+    /// context of its header's label (built once per distinct label).
     fn convert(&mut self, trace: usize, episode: &RecordedEpisode) -> Result<EpisodeView, TraceReadError> {
         let path = self.display();
-        let context = self.context_of(episode).clone();
+        let label = &episode.header.label;
+        if !self.context.contains_key(label) {
+            self.context.insert(label.clone(), RunContext::of_label(label, &path));
+        }
+        let context = &self.context[label];
         let outcome = context.outcome(&path, episode)?;
         page::episode_view(
             &path,

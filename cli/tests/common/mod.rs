@@ -4,7 +4,7 @@
 #![allow(dead_code)]
 
 use std::io::{BufRead, BufReader};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 
 /// The binary, with the procedural bank's disk cache in the build's temporary folder: the
@@ -16,6 +16,26 @@ pub fn brooks() -> Command {
         Path::new(env!("CARGO_TARGET_TMPDIR")).join("bank-cache"),
     );
     cmd
+}
+
+/// A fresh trace of `episodes` episodes of the viewer's fixture (the box maze without test
+/// boundaries, 1000-step limit) under `arbiter`, seed 1, in `dir`; and the JSON line
+/// `brooks run --json` printed for it (its label rates and loop shares).
+pub fn fixture_trace(dir: &Path, arbiter: &str, episodes: u32, percepts: bool) -> (PathBuf, serde_json::Value) {
+    let spec = format!("{}/tests/fixtures/box-maze-long.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = dir.join(format!("{}.jsonl", arbiter.replace(':', "-")));
+    let mut cmd = brooks();
+    cmd.args(["run", &spec, "--arbiter", arbiter, "--seed", "1"])
+        .args(["--episodes", &episodes.to_string(), "--json", "--trace"])
+        .arg(&path);
+    if percepts {
+        cmd.arg("--trace-percepts");
+    }
+    let out = cmd.output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let json = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    (path, json)
 }
 
 /// `brooks view --serve TRACES`, stopped when the test ends, passed or failed.

@@ -147,7 +147,8 @@ impl EchoBank {
             source,
         };
         // Every cell at its full length, both ears, a few dozen repeats: far above any bank.
-        let most = 32 * 8 * SAMPLES as u64 * self.grid().cells(&self.classes).len() as u64 + (1 << 20);
+        let cells = self.grid().cells(&self.classes);
+        let most = 32 * 8 * SAMPLES as u64 * cells.len() as u64 + (1 << 20);
         let size = std::fs::metadata(path).map_err(io)?.len();
         if size > most {
             return Err(SnapshotError::Format {
@@ -184,7 +185,6 @@ impl EchoBank {
                 reason: "built from another source, class set or build".to_string(),
             });
         }
-        let cells = self.grid().cells(&self.classes);
         if f.usize("the cell count")? != cells.len() {
             return Err(format("another number of cells than this bank has"));
         }
