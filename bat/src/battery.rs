@@ -16,6 +16,18 @@ use std::sync::Arc;
 /// A battery's results under the foraging protocol.
 pub type ForagingReport = BatteryReport<ForagingEpisode>;
 
+/// A battery's results as `brooks run --json` prints them and `brooks.run_battery` (Python)
+/// returns them: the experiment, the kept episodes, the label rates and the loops' shares.
+pub fn summary(spec: &ExperimentSpec, report: &ForagingReport) -> serde_json::Value {
+    let shares: std::collections::BTreeMap<String, f64> = report.loop_shares().into_iter().collect();
+    serde_json::json!({
+        "experiment": spec.name,
+        "episodes": report.episodes.len(),
+        "rates": brooks_worlds::outcome::ForagingRates::rates(report),
+        "loop_shares": shares,
+    })
+}
+
 impl Bat {
     /// A battery config for `spec`: `episodes` episodes from `seed`, named after the
     /// experiment, with its step cap, its loop endings, and whether its protocol discards.

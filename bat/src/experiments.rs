@@ -24,6 +24,19 @@ pub const PAPER_BATTERIES: [(&str, &str); 6] = [
 /// The SEN's faithful training schedule, `specs/experiments/foraging-train.toml`.
 pub const TRAINING_SCHEDULE: &str = include_str!("../../specs/experiments/foraging-train.toml");
 
+/// The experiments of [`TRAINING_SCHEDULE`]'s phases, by the file names it gives them.
+pub const TRAINING_PHASES: [(&str, &str); 3] = [
+    (
+        "tutorial-1.toml",
+        include_str!("../../specs/experiments/tutorial-1.toml"),
+    ),
+    (
+        "tutorial-2.toml",
+        include_str!("../../specs/experiments/tutorial-2.toml"),
+    ),
+    ("foraging.toml", include_str!("../../specs/experiments/foraging.toml")),
+];
+
 /// [`TRAINING_SCHEDULE`], parsed (its phases' experiments are not loaded: see
 /// [`crate::training::Schedule::load`]).
 pub fn training_schedule() -> Result<TrainingSpec, BatError> {

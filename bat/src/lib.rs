@@ -45,6 +45,7 @@ mod error;
 pub mod experiments;
 pub mod policy;
 pub mod reproduce;
+pub mod selection;
 pub mod training;
 
 pub use assembly::{ArbiterChoice, ArbiterRegistry, Bat, BatAgent, BatArbiter};

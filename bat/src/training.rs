@@ -31,18 +31,42 @@ impl Schedule {
     /// phases must share one arena: a curriculum switches tasks, not worlds.
     pub fn load(path: &Path) -> Result<Self, BatError> {
         let text = std::fs::read_to_string(path).map_err(|e| BatError::io(path, e))?;
-        let spec: TrainingSpec = brooks::spec::parse(&text, &path.display().to_string())?;
         let dir = path.parent().unwrap_or(Path::new("."));
+        Self::from_text(text, &path.display().to_string(), |file| {
+            experiments::load(&dir.join(file))
+        })
+    }
+
+    /// The faithful schedule and its phases, embedded ([`experiments::TRAINING_SCHEDULE`]):
+    /// the SEN's task from anywhere, without the repository's files.
+    pub fn embedded() -> Result<Self, BatError> {
+        let origin = "specs/experiments/foraging-train.toml";
+        Self::from_text(experiments::TRAINING_SCHEDULE.to_owned(), origin, |file| {
+            let (_, text) = experiments::TRAINING_PHASES
+                .iter()
+                .find(|(name, _)| *name == file)
+                .ok_or_else(|| BatError::Invalid(format!("{origin}: no embedded phase experiment `{file}`")))?;
+            experiments::parse(text, &format!("specs/experiments/{file}"))
+        })
+    }
+
+    /// A training spec's text (`origin` names it in errors) and its phases' experiments, each
+    /// read by `phase` from the file name the spec gives it.
+    fn from_text(
+        text: String,
+        origin: &str,
+        phase: impl Fn(&str) -> Result<ExperimentSpec, BatError>,
+    ) -> Result<Self, BatError> {
+        let spec: TrainingSpec = brooks::spec::parse(&text, origin)?;
         let phases = spec
             .phases
             .iter()
-            .map(|p| experiments::load(&dir.join(&p.experiment)))
+            .map(|p| phase(&p.experiment))
             .collect::<Result<Vec<_>, _>>()?;
         if let Some(first) = phases.first() {
             let fail = |what: &str, other: &ExperimentSpec| {
                 Err(BatError::Invalid(format!(
-                    "{}: phase `{}` changes {what}; a curriculum switches tasks, not worlds or agents",
-                    path.display(),
+                    "{origin}: phase `{}` changes {what}; a curriculum switches tasks, not worlds or agents",
                     other.name
                 )))
             };
@@ -73,8 +97,7 @@ impl Schedule {
             let loops = first.agent.loops.len();
             if spec.architecture.actions != loops {
                 return Err(BatError::Invalid(format!(
-                    "{}: key `architecture.actions`: {} actions, but the agent of its phases has {loops} loops ({})",
-                    path.display(),
+                    "{origin}: key `architecture.actions`: {} actions, but the agent of its phases has {loops} loops ({})",
                     spec.architecture.actions,
                     first.agent.loops.join(", ")
                 )));

@@ -5,7 +5,6 @@ use brooks::battery::TraceMode;
 use brooks_bat::experiments::{self, RunLabel};
 use brooks_bat::{ArbiterChoice, BankSpec, Bat, PolicySource};
 use brooks_worlds::outcome::{ForagingRates, Label};
-use serde_json::json;
 use std::error::Error;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -111,10 +110,7 @@ pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
         );
     }
     if args.json {
-        println!(
-            "{}",
-            json!({ "experiment": spec.name, "episodes": report.episodes.len(), "rates": rates, "loop_shares": report.loop_shares().into_iter().collect::<std::collections::BTreeMap<_, _>>() })
-        );
+        println!("{}", brooks_bat::battery::summary(&spec, &report));
     }
     Ok(())
 }
