@@ -35,6 +35,8 @@ pub enum BatteryError {
     Merge(String),
     #[error("a battery records at most {MAX_LOOPS} loops; the agent has {0}")]
     TooManyLoops(usize),
+    #[error("the battery was cancelled")]
+    Cancelled,
 }
 
 /// The most loops a battery records (selections are kept as one byte per step).
@@ -70,6 +72,9 @@ pub struct BatteryConfig {
     /// The label written into each traced episode's header (default: the name); tools that
     /// replay traces put there what they need to rebuild the run.
     pub label: String,
+    /// Set from another thread to stop the battery before its next episodes (an interrupt,
+    /// an arbiter that failed): it then returns [`BatteryError::Cancelled`].
+    pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl BatteryConfig {
@@ -85,7 +90,14 @@ impl BatteryConfig {
             max_attempts_per_episode: 20,
             shard: (0, 1),
             label: String::new(),
+            cancel: None,
         }
+    }
+
+    fn cancelled(&self) -> bool {
+        self.cancel
+            .as_ref()
+            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
     }
 }
 
@@ -496,6 +508,9 @@ where
             .map_init(
                 || (make_agent(), make_world(), make_labeller(), Decisions::default()),
                 |(agent, world, labeller, decisions), &k| {
+                    if config.cancelled() {
+                        return Err(BatteryError::Cancelled);
+                    }
                     let agent = agent.as_mut().map_err(|e| BatteryError::Assembly(e.clone()))?;
                     let episode = Episode {
                         index: k,

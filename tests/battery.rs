@@ -119,3 +119,35 @@ fn results_do_not_depend_on_threads_or_shards() {
         "a missing shard is refused"
     );
 }
+
+#[test]
+fn a_cancelled_battery_stops_before_its_next_episodes() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let cancel = Arc::new(AtomicBool::new(false));
+    let mut config = BatteryConfig::new(100_000, 5);
+    config.rules = EpisodeRules::capped(400);
+    config.cancel = Some(cancel.clone());
+    let episodes = std::sync::atomic::AtomicU64::new(0);
+    // The progress callback, called after each chunk of episodes, cancels after the first.
+    let result = run_battery(
+        || ToyWorld::new(ToySpec::corridor()),
+        agent,
+        CorridorLabeller::default,
+        &config,
+        &|kept| {
+            episodes.store(kept, Ordering::Relaxed);
+            cancel.store(true, Ordering::Relaxed);
+        },
+    );
+    assert!(
+        matches!(result, Err(brooks::battery::BatteryError::Cancelled)),
+        "{:?}",
+        result.err()
+    );
+    let ran = episodes.load(Ordering::Relaxed);
+    assert!(
+        ran > 0 && ran < 100_000,
+        "one chunk ran ({ran} episodes), then it stopped"
+    );
+}
