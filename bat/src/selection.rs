@@ -93,6 +93,8 @@ pub struct ExperimentEnv {
     env: TrainingEnv,
     phases: Vec<Phase>,
     phase: usize,
+    /// The phase the running episode started in: its labeller saw the reset.
+    episode_phase: usize,
     loop_names: Vec<String>,
     /// What ended the episode, handed over by the recorder.
     end: Option<EpisodeEnd>,
@@ -145,6 +147,7 @@ impl ExperimentEnv {
             env,
             phases,
             phase: 0,
+            episode_phase: 0,
             loop_names,
             end: None,
             episodes: 0,
@@ -176,7 +179,9 @@ impl ExperimentEnv {
         &self.phases[self.phase].name
     }
 
-    /// Move to the phase named `name` (its task and start); the next reset starts it.
+    /// Move to the phase named `name`, at once, as the trainer moves through its curriculum
+    /// ([`brooks_worlds::echo_vr::EchoVr::set_task`]: the task's rules now, its start at the
+    /// next reset). An episode keeps the labels of the phase it started in.
     pub fn set_phase(&mut self, name: &str) -> Result<(), SelectionError> {
         let Some(index) = self.phases.iter().position(|p| p.name == name) else {
             return Err(SelectionError::UnknownPhase(
@@ -205,6 +210,7 @@ impl ExperimentEnv {
         let episode = self.episodes;
         self.episodes += 1;
         self.end = None;
+        self.episode_phase = self.phase;
         let mut recorder = Recorder {
             labeller: &mut self.phases[self.phase].labeller,
             end: &mut self.end,
@@ -223,7 +229,7 @@ impl ExperimentEnv {
                 names: self.loop_names.join(", "),
             });
         }
-        let phase = &mut self.phases[self.phase];
+        let phase = &mut self.phases[self.episode_phase];
         let mut recorder = Recorder {
             labeller: &mut phase.labeller,
             end: &mut self.end,

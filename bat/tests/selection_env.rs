@@ -104,3 +104,44 @@ fn the_curriculum_moves_through_the_training_phases() {
     let error = env.step(2).unwrap_err().to_string();
     assert!(error.contains("0..2 (avoid, approach)"), "{error}");
 }
+
+#[test]
+fn the_curriculum_env_steps_as_the_trainers_env_in_every_phase() {
+    use brooks::{Environment, Features, SeedTree};
+    use brooks_bat::training::CurriculumEnv;
+    use brooks_sen::train::Curriculum;
+    use rand::Rng as _;
+    let bat = Bat::reference().unwrap();
+    let schedule = Schedule::embedded().unwrap();
+    let bank = BankSpec::Procedural.open(&bat.catalog.classes, 1).unwrap();
+    let mut ours = ExperimentEnv::curriculum(&bat, &schedule, bank.clone()).unwrap();
+    let mut trainers = CurriculumEnv::new(&bat, &schedule.phases, bank).unwrap();
+    let mut rng = SeedTree::new(9).rng();
+    let (mut a, mut b) = (vec![0.0f32; 100], vec![0.0f32; 100]);
+    for phase in 0..3 {
+        ours.set_phase_index(phase).unwrap();
+        trainers.set_phase(phase);
+        for episode in 0..3u64 {
+            let seed = 100 * phase as u64 + episode;
+            ours.reset(seed).unwrap();
+            trainers.reset(seed).unwrap();
+            for t in 0.. {
+                ours.write_observation(&mut a);
+                trainers.observation().write_features(&mut b);
+                assert_eq!(a, b, "phase {phase} episode {episode} step {t}");
+                let action = rng.gen_range(0..2usize);
+                let r = ours.step(action).unwrap();
+                let s = trainers.step(&action).unwrap();
+                assert_eq!(
+                    (r.reward, r.terminated, r.truncated),
+                    (s.reward, s.terminated, s.truncated)
+                );
+                assert_eq!(r.info.pose, s.info.pose);
+                if r.terminated || r.truncated {
+                    assert!(r.label.is_some());
+                    break;
+                }
+            }
+        }
+    }
+}
