@@ -60,7 +60,7 @@ def vector(steps: int, num_envs: int, seed: int) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20_000)
-    parser.add_argument("--num-envs", type=int, nargs="+", default=[2, 4, 8])
+    parser.add_argument("--num-envs", type=int, nargs="+", default=[2, 4, 8, 16])
     parser.add_argument("--brooks", default="target/release/brooks", help="the brooks binary (release build)")
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()

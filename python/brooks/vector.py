@@ -25,7 +25,10 @@ _TEXT_KEYS = ("event", "phase", "driver", "outcome")
 
 
 class BrooksVectorEnv(VectorEnv):
-    """``num_envs`` environments of ``spec`` (an experiment) or, without one, the SEN's curriculum."""
+    """``num_envs`` environments of ``spec`` (an experiment) or, without one, the SEN's curriculum,
+    on ``threads`` threads (default: one per core). The caller's thread steps the first run of
+    environments, a worker each other run, always the same one; idle workers spin for 2 ms
+    before they sleep, so that back-to-back steps find them awake."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
@@ -39,6 +42,7 @@ class BrooksVectorEnv(VectorEnv):
         bank: str = "procedural",
         bank_seed: int = 1,
         copy: bool = True,
+        threads: int | None = None,
         render_mode: str | None = None,
     ):
         check_render_mode(render_mode)
@@ -50,6 +54,7 @@ class BrooksVectorEnv(VectorEnv):
             phase=phase,
             bank=bank,
             bank_seed=bank_seed,
+            threads=threads,
         )
         self.num_envs = num_envs
         self.copy = copy

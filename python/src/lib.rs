@@ -6,11 +6,13 @@
 //! | --- | --- |
 //! | [`env`] | `Env`: one experiment (or the SEN's curriculum) stepped by loop choice |
 //! | [`vector`] | `VectorEnv`: N of them stepped on every core with the GIL released |
+//! | [`crew`] | the vector env's threads: each run of environments always on the same thread |
 //! | [`battery`] | `run_battery`: a battery flown by a policy file, a named arbiter or a Python callable |
 //! | [`policy`] | `Policy` (a policy file as a callable) and `save_policy` |
 //! | [`errors`] | Rust errors as the Python exceptions Gymnasium users expect; no panic crosses |
 
 mod battery;
+mod crew;
 mod env;
 mod errors;
 mod policy;

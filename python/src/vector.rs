@@ -1,19 +1,23 @@
-//! `VectorEnv`: N environments stepped together on every core (rayon) with the GIL released,
+//! `VectorEnv`: N environments stepped together on every core with the GIL released,
 //! autoresetting in Gymnasium's next-step mode: the step after an episode's last one resets
 //! that environment (its action is ignored; reward 0, neither flag). Sub-environment `i` is
 //! the single `Env` reset with the same seeds: `reset(seed=s)` gives it `s + i`, and later
 //! resets continue its own seed stream ([`crate::env::stream_seed`]).
+//!
+//! The environments are split into one run per core ([`crate::crew`]): the caller steps the
+//! first run, a worker each of the others, always the same one.
 
+use crate::crew::{Crew, Job};
 use crate::env::{self, action_of, InfoRow, Slot, OBSERVATION_LEN};
 use crate::errors::{self, guarded};
 use brooks_bat::selection::{SelectionError, StepResult};
 use brooks_worlds::echo_vr::EchoInfo;
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rayon::prelude::*;
-use std::sync::Mutex;
+use std::ops::Range;
+use std::sync::{Arc, Mutex, MutexGuard};
 
 /// What one sub-environment did in a vector step.
 enum Outcome {
@@ -21,17 +25,99 @@ enum Outcome {
     Step(StepResult),
 }
 
-struct Inner {
+/// The environments one worker owns, with their state between steps.
+struct Chunk {
     slots: Vec<Slot>,
+    /// Whether each episode ended at the last step (the next step resets it).
+    ended: Vec<bool>,
+    /// The observations, row by row, copied out under the GIL.
+    observations: Vec<f32>,
+    outcomes: Vec<Option<Outcome>>,
+}
+
+impl Chunk {
+    fn new(slots: Vec<Slot>) -> Self {
+        let n = slots.len();
+        Self {
+            ended: vec![false; n],
+            observations: vec![0.0; n * OBSERVATION_LEN],
+            outcomes: (0..n).map(|_| None).collect(),
+            slots,
+        }
+    }
+
+    fn reset(&mut self, seeds: &[Option<u64>]) -> Result<(), SelectionError> {
+        let rows = self.observations.chunks_mut(OBSERVATION_LEN);
+        for (((slot, row), outcome), seed) in self.slots.iter_mut().zip(rows).zip(&mut self.outcomes).zip(seeds) {
+            *outcome = Some(Outcome::Reset(slot.reset(*seed)?));
+            slot.env.write_observation(row);
+        }
+        self.ended.iter_mut().for_each(|e| *e = false);
+        Ok(())
+    }
+
+    fn step(&mut self, actions: &[usize]) -> Result<(), SelectionError> {
+        let rows = self.observations.chunks_mut(OBSERVATION_LEN);
+        let each = self
+            .slots
+            .iter_mut()
+            .zip(rows)
+            .zip(&mut self.outcomes)
+            .zip(&mut self.ended);
+        for ((((slot, row), outcome), ended), action) in each.zip(actions) {
+            *outcome = Some(if *ended {
+                *ended = false;
+                Outcome::Reset(slot.reset(None)?)
+            } else {
+                let r = slot.step(*action)?;
+                *ended = r.terminated || r.truncated;
+                Outcome::Step(r)
+            });
+            slot.env.write_observation(row);
+        }
+        Ok(())
+    }
+}
+
+/// Reset each environment of a run with its seed.
+struct ResetJob(Vec<Option<u64>>);
+
+impl Job<Chunk> for ResetJob {
+    fn run(&self, chunk: &mut Chunk, range: Range<usize>) -> Result<(), String> {
+        chunk.reset(&self.0[range]).map_err(|e| e.to_string())
+    }
+}
+
+/// Step each environment of a run with its action (checked), or reset it after an end.
+struct StepJob(Vec<usize>);
+
+impl Job<Chunk> for StepJob {
+    fn run(&self, chunk: &mut Chunk, range: Range<usize>) -> Result<(), String> {
+        chunk.step(&self.0[range]).map_err(|e| e.to_string())
+    }
+}
+
+struct Inner {
+    crew: Crew<Chunk>,
+    num_envs: usize,
     /// An error in the middle of a step left some environments stepped and some not.
     broken: bool,
     /// Whether every environment has been reset (a step before is refused before any moves).
     started: bool,
-    /// Whether each sub-environment's episode ended at the last step (next step resets it).
-    ended: Vec<bool>,
-    /// The observations, row by row, written by the workers and copied out under the GIL.
-    observations: Vec<f32>,
-    outcomes: Vec<Option<Outcome>>,
+}
+
+impl Inner {
+    /// Run `job` on every run of environments, the GIL released.
+    fn run(&mut self, py: Python<'_>, job: Arc<dyn Job<Chunk>>) -> PyResult<()> {
+        let result = py.detach(|| self.crew.run(job));
+        // An error may come after some environments moved.
+        self.broken = result.is_err();
+        result.map_err(PyRuntimeError::new_err)
+    }
+
+    fn chunks(&self) -> PyResult<Vec<MutexGuard<'_, Chunk>>> {
+        self.crew.members().map_err(|_| errors::broken())
+    }
 }
 
 #[pyclass(module = "brooks._brooks")]
@@ -54,8 +140,10 @@ impl VectorEnv {
 
 #[pymethods]
 impl VectorEnv {
+    /// `threads`: the workers (default: one per core, at most one per environment).
     #[new]
-    #[pyo3(signature = (num_envs, spec=None, *, schedule=None, phase=None, bank="procedural", bank_seed=1))]
+    #[pyo3(signature = (num_envs, spec=None, *, schedule=None, phase=None, bank="procedural", bank_seed=1, threads=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         num_envs: usize,
@@ -64,13 +152,17 @@ impl VectorEnv {
         phase: Option<String>,
         bank: &str,
         bank_seed: u64,
+        threads: Option<usize>,
     ) -> PyResult<Self> {
         if num_envs == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
         }
+        if threads == Some(0) {
+            return Err(PyValueError::new_err("threads must be at least 1"));
+        }
         guarded("making a vector environment", || {
             let bank = bank.to_owned();
-            let slots = py.detach(|| {
+            let mut slots = py.detach(|| {
                 (0..num_envs)
                     .map(|_| {
                         let mut env = env::build(spec.as_deref(), schedule.as_deref(), &bank, bank_seed)?;
@@ -82,14 +174,25 @@ impl VectorEnv {
                     .collect::<PyResult<Vec<_>>>()
             })?;
             let loop_names = slots[0].env.loop_names().to_vec();
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let workers = threads.unwrap_or(cores).min(num_envs);
+            // As even runs as can be: the first `num_envs % workers` get one more.
+            let (base, extra) = (num_envs / workers, num_envs % workers);
+            let mut runs = Vec::with_capacity(workers);
+            let mut start = 0;
+            for w in 0..workers {
+                let len = base + usize::from(w < extra);
+                runs.push((Chunk::new(slots.drain(..len).collect()), start..start + len));
+                start += len;
+            }
+            let crew = Crew::new(runs)
+                .map_err(|e| PyRuntimeError::new_err(format!("cannot start the vector env's threads: {e}")))?;
             Ok(Self {
                 inner: Mutex::new(Inner {
+                    crew,
+                    num_envs,
                     broken: false,
                     started: false,
-                    ended: vec![false; num_envs],
-                    observations: vec![0.0; num_envs * OBSERVATION_LEN],
-                    outcomes: (0..num_envs).map(|_| None).collect(),
-                    slots,
                 }),
                 loop_names,
             })
@@ -112,43 +215,23 @@ impl VectorEnv {
         phase: Option<String>,
     ) -> PyResult<Bound<'py, PyDict>> {
         self.with_inner("reset", |inner| {
-            if seeds.len() != inner.slots.len() {
+            if seeds.len() != inner.num_envs {
                 return Err(PyValueError::new_err(format!(
                     "{} seeds for {} environments",
                     seeds.len(),
-                    inner.slots.len()
+                    inner.num_envs
                 )));
             }
             if let Some(phase) = &phase {
-                for slot in &mut inner.slots {
-                    slot.env.set_phase(phase).map_err(errors::selection)?;
+                for chunk in inner.chunks()?.iter_mut() {
+                    for slot in &mut chunk.slots {
+                        slot.env.set_phase(phase).map_err(errors::selection)?;
+                    }
                 }
             }
-            let Inner {
-                slots,
-                observations,
-                outcomes,
-                ..
-            } = inner;
-            let reset = py.detach(|| {
-                slots
-                    .par_iter_mut()
-                    .zip(observations.par_chunks_mut(OBSERVATION_LEN))
-                    .zip(outcomes.par_iter_mut())
-                    .zip(seeds.par_iter())
-                    .try_for_each(|(((slot, row), outcome), seed)| {
-                        let info = slot.reset(*seed)?;
-                        slot.env.write_observation(row);
-                        *outcome = Some(Outcome::Reset(info));
-                        Ok::<(), SelectionError>(())
-                    })
-            });
-            // A refused reset (a seedless first one) may have reset some environments.
-            inner.broken = reset.is_err();
-            reset.map_err(errors::selection)?;
+            inner.run(py, Arc::new(ResetJob(seeds)))?;
             inner.started = true;
-            inner.ended.iter_mut().for_each(|e| *e = false);
-            copy_out(observations, out)?;
+            copy_out(inner, out)?;
             infos(py, inner)
         })
     }
@@ -178,7 +261,7 @@ impl VectorEnv {
             if !inner.started {
                 return Err(errors::selection(SelectionError::NotReset));
             }
-            let n = inner.slots.len();
+            let n = inner.num_envs;
             if actions.len() != n {
                 return Err(errors::invalid_action(format!(
                     "{} actions for {n} environments",
@@ -186,55 +269,26 @@ impl VectorEnv {
                 )));
             }
             // Checked with the GIL held, before any environment moves.
+            let ended: Vec<bool> = inner.chunks()?.iter().flat_map(|c| c.ended.clone()).collect();
             let actions: Vec<usize> = actions
                 .iter()
-                .zip(&inner.ended)
+                .zip(&ended)
                 .map(|(a, ended)| if *ended { Ok(0) } else { action_of(a, &self.loop_names) })
                 .collect::<PyResult<_>>()?;
-            let Inner {
-                slots,
-                ended,
-                observations,
-                outcomes,
-                ..
-            } = inner;
-            let stepped = py.detach(|| {
-                slots
-                    .par_iter_mut()
-                    .zip(observations.par_chunks_mut(OBSERVATION_LEN))
-                    .zip(outcomes.par_iter_mut())
-                    .zip(ended.par_iter_mut())
-                    .zip(actions.par_iter())
-                    .try_for_each(|((((slot, row), outcome), ended), action)| {
-                        *outcome = Some(if *ended {
-                            *ended = false;
-                            Outcome::Reset(slot.reset(None)?)
-                        } else {
-                            let r = slot.step(*action)?;
-                            *ended = r.terminated || r.truncated;
-                            Outcome::Step(r)
-                        });
-                        slot.env.write_observation(row);
-                        Ok::<(), SelectionError>(())
-                    })
-            });
-            // The actions were checked: an error here is the world's, after some stepped.
-            inner.broken = stepped.is_err();
-            stepped.map_err(errors::selection)?;
-            copy_out(&inner.observations, out)?;
-            let steps = || {
-                inner
-                    .outcomes
-                    .iter()
-                    .map(|o| match o {
+            inner.run(py, Arc::new(StepJob(actions)))?;
+            copy_out(inner, out)?;
+            let (mut rewards, mut terminated, mut truncated) = (Vec::new(), Vec::new(), Vec::new());
+            for chunk in inner.chunks()?.iter() {
+                for outcome in &chunk.outcomes {
+                    let step = match outcome {
                         Some(Outcome::Step(r)) => Some(r),
                         _ => None,
-                    })
-                    .collect::<Vec<_>>()
-            };
-            let rewards: Vec<f64> = steps().iter().map(|r| r.map_or(0.0, |r| r.reward)).collect();
-            let terminated: Vec<bool> = steps().iter().map(|r| r.is_some_and(|r| r.terminated)).collect();
-            let truncated: Vec<bool> = steps().iter().map(|r| r.is_some_and(|r| r.truncated)).collect();
+                    };
+                    rewards.push(step.map_or(0.0, |r| r.reward));
+                    terminated.push(step.is_some_and(|r| r.terminated));
+                    truncated.push(step.is_some_and(|r| r.truncated));
+                }
+            }
             Ok((
                 PyArray1::from_vec(py, rewards),
                 PyArray1::from_vec(py, terminated),
@@ -245,17 +299,23 @@ impl VectorEnv {
     }
 }
 
-fn copy_out(observations: &[f32], out: &Bound<'_, PyArray2<f32>>) -> PyResult<()> {
+fn copy_out(inner: &Inner, out: &Bound<'_, PyArray2<f32>>) -> PyResult<()> {
     let mut out = out.try_readwrite()?;
     let slice = out.as_slice_mut()?;
-    if slice.len() != observations.len() {
+    if slice.len() != inner.num_envs * OBSERVATION_LEN {
         return Err(PyValueError::new_err(format!(
             "the observation buffer holds {} values, the environments write {}",
             slice.len(),
-            observations.len()
+            inner.num_envs * OBSERVATION_LEN
         )));
     }
-    slice.copy_from_slice(observations);
+    let mut rows = slice.chunks_mut(OBSERVATION_LEN);
+    for chunk in inner.chunks()?.iter() {
+        // The chunk's rows first: `zip` stops on them without taking a row of `out` too much.
+        for (source, row) in chunk.observations.chunks(OBSERVATION_LEN).zip(rows.by_ref()) {
+            row.copy_from_slice(source);
+        }
+    }
     Ok(())
 }
 
@@ -264,7 +324,7 @@ fn copy_out(observations: &[f32], out: &Bound<'_, PyArray2<f32>>) -> PyResult<()
 /// and `phase` for all; `driver` where a step was taken; `outcome`, `episode_return` and
 /// `episode_length` where an episode ended.
 fn infos<'py>(py: Python<'py>, inner: &Inner) -> PyResult<Bound<'py, PyDict>> {
-    let n = inner.slots.len();
+    let n = inner.num_envs;
     let mut pose = Vec::with_capacity(n * 3);
     let (event, phase, driver, outcome) = (
         PyList::empty(py),
@@ -274,7 +334,8 @@ fn infos<'py>(py: Python<'py>, inner: &Inner) -> PyResult<Bound<'py, PyDict>> {
     );
     let (mut captures, mut returns, mut lengths) = (Vec::new(), Vec::new(), Vec::new());
     let (mut stepped, mut ended) = (Vec::new(), Vec::new());
-    for (slot, o) in inner.slots.iter().zip(&inner.outcomes) {
+    let chunks = inner.chunks()?;
+    for (slot, o) in chunks.iter().flat_map(|c| c.slots.iter().zip(&c.outcomes)) {
         let row = match o {
             Some(Outcome::Reset(info)) => InfoRow::of(slot, info, None),
             Some(Outcome::Step(r)) => InfoRow::of(slot, &r.info, Some(r)),

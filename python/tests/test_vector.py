@@ -19,13 +19,19 @@ def make_vector(env_id="brooks/BatForaging-v0", **kwargs):
 
 
 @pytest.mark.parametrize(
-    "env_id, kwargs",
-    [("brooks/BatForaging-v0", {"phase": "tutorial-1"}), ("brooks/Experiment-v0", {"spec": BOX_MAZE})],
+    "env_id, kwargs, threads",
+    [
+        ("brooks/BatForaging-v0", {"phase": "tutorial-1"}, None),
+        ("brooks/Experiment-v0", {"spec": BOX_MAZE}, 1),
+        ("brooks/Experiment-v0", {"spec": BOX_MAZE}, 2),
+        ("brooks/Experiment-v0", {"spec": BOX_MAZE}, 3),
+    ],
 )
-def test_the_vector_env_equals_n_single_envs(env_id, kwargs):
+def test_the_vector_env_equals_n_single_envs(env_id, kwargs, threads):
     """Next-step autoreset: the step after an end resets that environment; singles do the same
-    by hand, with the seeds the vector env gives them (s + i, then each one's own stream)."""
-    vector = make_vector(env_id, **kwargs)
+    by hand, with the seeds the vector env gives them (s + i, then each one's own stream).
+    The same on any number of threads (runs of 3, of 2 and 1, of 1 each)."""
+    vector = make_vector(env_id, threads=threads, **kwargs)
     assert isinstance(vector.unwrapped, brooks.BrooksVectorEnv)
     singles = [gym.make(env_id, **kwargs).unwrapped for _ in range(N)]
     observations, infos = vector.reset(seed=40)
