@@ -217,10 +217,7 @@ pub struct Env {
 
 impl Env {
     fn with_slot<T>(&self, what: &str, f: impl FnOnce(&mut Slot) -> PyResult<T>) -> PyResult<T> {
-        guarded(what, || {
-            let mut slot = errors::lock(&self.slot)?;
-            f(&mut slot)
-        })
+        errors::with_locked(what, &self.slot, f)
     }
 }
 

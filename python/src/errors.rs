@@ -84,6 +84,11 @@ pub fn lock<T>(state: &Mutex<T>) -> PyResult<MutexGuard<'_, T>> {
     })
 }
 
+/// Run `f` on the state behind `state` ([`lock`]), under [`guarded`].
+pub fn with_locked<S, T>(what: &str, state: &Mutex<S>, f: impl FnOnce(&mut S) -> PyResult<T>) -> PyResult<T> {
+    guarded(what, || f(&mut *lock(state)?))
+}
+
 /// The error of an environment whose state an internal error left unknown.
 pub fn broken() -> PyErr {
     PyRuntimeError::new_err("this environment was left broken by an earlier internal error; make a new one")

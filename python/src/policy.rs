@@ -49,8 +49,7 @@ impl Policy {
     /// The network's layers as (weight inputs × outputs, bias) float32 arrays, the form
     /// `save_policy` takes.
     fn layers<'py>(&self, py: Python<'py>) -> PyResult<Vec<PyLayer<'py>>> {
-        guarded("reading a policy's layers", || {
-            let sen = errors::lock(&self.sen)?;
+        errors::with_locked("reading a policy's layers", &self.sen, |sen| {
             sen.weights()
                 .layers
                 .iter()
@@ -75,8 +74,7 @@ impl Policy {
                 features.len()
             )));
         }
-        guarded("a policy's Q-values", || {
-            let mut sen = errors::lock(&self.sen)?;
+        errors::with_locked("a policy's Q-values", &self.sen, |sen| {
             Ok(PyArray1::from_slice(py, sen.q_values(features)))
         })
     }

@@ -128,12 +128,11 @@ pub struct VectorEnv {
 
 impl VectorEnv {
     fn with_inner<T>(&self, what: &str, f: impl FnOnce(&mut Inner) -> PyResult<T>) -> PyResult<T> {
-        guarded(what, || {
-            let mut inner = errors::lock(&self.inner)?;
+        errors::with_locked(what, &self.inner, |inner| {
             if inner.broken {
                 return Err(errors::broken());
             }
-            f(&mut inner)
+            f(inner)
         })
     }
 }

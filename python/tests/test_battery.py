@@ -3,6 +3,8 @@ policy saved from Python."""
 
 from __future__ import annotations
 
+import _thread
+import signal
 import threading
 import time
 
@@ -96,13 +98,18 @@ def test_a_failing_callable_cancels_the_battery():
 
 
 def test_ctrl_c_interrupts_a_battery():
-    """An interrupt (as Ctrl-C sends) while a long battery flies in Rust stops it."""
-    timer = threading.Timer(1.0, lambda: __import__("_thread").interrupt_main())
+    """An interrupt (as Ctrl-C sends) while a long battery flies in Rust stops it. Python's own
+    SIGINT handler is installed for the test: a process started in the background (CI) may
+    have SIGINT ignored, and then Python never sees one."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    timer = threading.Timer(1.0, _thread.interrupt_main)
     started = time.perf_counter()
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            brooks.run_battery(None, BOX_MAZE, episodes=1_000_000, arbiter="rule")
+            # About a minute on two cores if the interrupt were not heard.
+            brooks.run_battery(None, BOX_MAZE, episodes=5000, arbiter="rule")
     finally:
         timer.cancel()
-    assert time.perf_counter() - started < 30
+        signal.signal(signal.SIGINT, previous)
+    assert time.perf_counter() - started < 20
