@@ -86,8 +86,8 @@ where
     /// End episodes on these loop endings too (names are checked against the loops); no cap.
     pub fn with_end_on(self, end_on: Vec<EndOnLoop>) -> Result<Self, EpisodeError> {
         self.with_rules(EpisodeRules {
-            max_steps: u64::MAX,
             end_on,
+            ..EpisodeRules::default()
         })
     }
 

@@ -164,9 +164,19 @@ impl ExperimentEnv {
         brooks::Environment::observation(&self.env).feature_len()
     }
 
-    /// The current observation, as the SEN reads it.
-    pub fn write_observation(&self, out: &mut [f32]) {
-        brooks::Environment::observation(&self.env).write_features(out);
+    /// The current observation, as the SEN reads it, into `out` of
+    /// [`ExperimentEnv::observation_len`] values.
+    pub fn write_observation(&self, out: &mut [f32]) -> Result<(), SelectionError> {
+        let percept = brooks::Environment::observation(&self.env);
+        if out.len() != percept.feature_len() {
+            return Err(SelectionError::World(format!(
+                "an observation has {} values; the buffer holds {}",
+                percept.feature_len(),
+                out.len()
+            )));
+        }
+        percept.write_features(out);
+        Ok(())
     }
 
     /// The phases' names, in order (one, the experiment's, outside a curriculum).

@@ -31,7 +31,7 @@ fn replay_battery(arbiter: &str, experiment: &str, episodes: u64) {
         env.reset(episode.header.seed).unwrap();
         let mut label = None;
         for (t, step) in episode.steps.iter().enumerate() {
-            env.write_observation(&mut features);
+            env.write_observation(&mut features).unwrap();
             let percept: brooks::BinauralEnvelope = serde_json::from_value(step.percept.clone().unwrap()).unwrap();
             let recorded: Vec<f32> = percept.left.iter().chain(&percept.right).map(|v| *v as f32).collect();
             assert_eq!(
@@ -103,6 +103,8 @@ fn the_curriculum_moves_through_the_training_phases() {
     assert_ne!(starts[0].pose, starts[1].pose, "each phase has its own start");
     let error = env.step(2).unwrap_err().to_string();
     assert!(error.contains("0..2 (avoid, approach)"), "{error}");
+    let error = env.write_observation(&mut [0.0; 7]).unwrap_err().to_string();
+    assert!(error.contains("100 values; the buffer holds 7"), "{error}");
 }
 
 #[test]
@@ -126,7 +128,7 @@ fn the_curriculum_env_steps_as_the_trainers_env_in_every_phase() {
             ours.reset(seed).unwrap();
             trainers.reset(seed).unwrap();
             for t in 0.. {
-                ours.write_observation(&mut a);
+                ours.write_observation(&mut a).unwrap();
                 trainers.observation().write_features(&mut b);
                 assert_eq!(a, b, "phase {phase} episode {episode} step {t}");
                 let action = rng.gen_range(0..2usize);

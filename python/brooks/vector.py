@@ -26,9 +26,10 @@ _TEXT_KEYS = ("event", "phase", "driver", "outcome")
 
 class BrooksVectorEnv(VectorEnv):
     """``num_envs`` environments of ``spec`` (an experiment) or, without one, the SEN's curriculum,
-    on ``threads`` threads (default: one per core). The caller's thread steps the first run of
-    environments, a worker each other run, always the same one; idle workers spin for 2 ms
-    before they sleep, so that back-to-back steps find them awake."""
+    on ``threads`` threads, the caller's included (default: one per core). The caller's thread
+    steps the first run of environments, a worker each other run, always the same one; idle
+    workers spin a little before they sleep (``python/src/crew.rs``), so that back-to-back steps
+    find them awake. ``close()`` stops the workers."""
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
@@ -90,6 +91,9 @@ class BrooksVectorEnv(VectorEnv):
     def step(self, actions):
         rewards, terminated, truncated, infos = self._core.step(actions, self._observations)
         return self._out(), rewards, terminated, truncated, self._infos(infos)
+
+    def close_extras(self, **kwargs) -> None:
+        self._core = None  # the Rust side stops and joins its workers when dropped
 
     def _out(self) -> np.ndarray:
         return self._observations.copy() if self.copy else self._observations

@@ -6,7 +6,9 @@
 //! this project's 2-core machine, waking them cost about 90 µs a call (as much as a step),
 //! while work stealing moved environments between cores (two environments on two cores ran
 //! 1.1× one). Here a worker spins for [`SPIN`] after each command before it parks, which
-//! covers the gap between two steps of a training loop; the caller steps the first run itself.
+//! covers the gap between two steps of a training loop (unless there are more threads than
+//! cores: then spinning would take a core from a thread with work); the caller steps the
+//! first run itself.
 
 use std::ops::Range;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -48,10 +50,17 @@ pub struct Crew<T: Send + 'static> {
 impl<T: Send + 'static> Crew<T> {
     /// `members[0]` is stepped by the caller, each other by a worker of its own.
     pub fn new(members: Vec<(T, Range<usize>)>) -> std::io::Result<Self> {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let spin = members.len() <= cores;
         let (members, ranges): (Vec<_>, Vec<_>) =
             members.into_iter().map(|(m, r)| (Arc::new(Mutex::new(m)), r)).unzip();
-        let mut workers = Vec::new();
-        for (i, (member, range)) in members.iter().zip(&ranges).enumerate().skip(1) {
+        // Workers join the crew as they start, so that its Drop stops them if one cannot.
+        let mut crew = Self {
+            members,
+            ranges,
+            workers: Vec::new(),
+        };
+        for i in 1..crew.members.len() {
             let mailbox = Arc::new(Mailbox {
                 posted: AtomicU64::new(0),
                 finished: AtomicU64::new(0),
@@ -59,24 +68,21 @@ impl<T: Send + 'static> Crew<T> {
                 result: Mutex::new(Ok(())),
                 stop: AtomicBool::new(false),
             });
-            let (m, member, range) = (mailbox.clone(), member.clone(), range.clone());
+            let (m, member, range) = (mailbox.clone(), crew.members[i].clone(), crew.ranges[i].clone());
             let thread = std::thread::Builder::new()
                 .name(format!("brooks-vector-{i}"))
-                .spawn(move || work(&m, &member, range))?;
-            workers.push(Worker {
+                .spawn(move || work(&m, &member, range, spin))?;
+            crew.workers.push(Worker {
                 mailbox,
                 thread: Some(thread),
             });
         }
-        Ok(Self {
-            members,
-            ranges,
-            workers,
-        })
+        Ok(crew)
     }
 
-    /// Run `job` on every member, each on its own thread; the first error, if any.
-    pub fn run(&self, job: Arc<dyn Job<T>>) -> Result<(), String> {
+    /// Run `job` on every member, each on its own thread; the first error, if any. One run
+    /// at a time (`&mut self`): a worker's mailbox holds one job.
+    pub fn run(&mut self, job: Arc<dyn Job<T>>) -> Result<(), String> {
         for w in &self.workers {
             *lock(&w.mailbox.job)? = Some(job.clone());
             w.mailbox.posted.fetch_add(1, Ordering::Release);
@@ -87,7 +93,7 @@ impl<T: Send + 'static> Crew<T> {
         let mut result = {
             let mut first = lock(&self.members[0])?;
             catch_unwind(AssertUnwindSafe(|| job.run(&mut first, self.ranges[0].clone())))
-                .unwrap_or_else(|_| Err("an environment panicked".into()))
+                .unwrap_or_else(|panic| Err(panicked(panic)))
         };
         for w in &self.workers {
             let posted = w.mailbox.posted.load(Ordering::Acquire);
@@ -95,6 +101,8 @@ impl<T: Send + 'static> Crew<T> {
             while w.mailbox.finished.load(Ordering::Acquire) != posted {
                 if started.elapsed() < SPIN {
                     std::hint::spin_loop();
+                } else if w.thread.as_ref().is_none_or(|t| t.is_finished()) {
+                    return Err("a worker thread of the vector environment is gone".into());
                 } else {
                     std::thread::yield_now();
                 }
@@ -125,11 +133,19 @@ impl<T: Send + 'static> Drop for Crew<T> {
 
 fn lock<T: ?Sized>(m: &Mutex<T>) -> Result<MutexGuard<'_, T>, String> {
     m.lock()
-        .map_err(|_| "a worker of the vector environment panicked".to_string())
+        .map_err(|_| "the vector environment's state was left broken by an internal error".to_string())
 }
 
-/// A worker: wait for a job (spinning, then parked), run it on its member, report.
-fn work<T>(mailbox: &Mailbox<T>, member: &Mutex<T>, range: Range<usize>) {
+/// A panic of an environment as an error, with the panic's message.
+fn panicked(payload: Box<dyn std::any::Any + Send>) -> String {
+    format!(
+        "internal error in Brooks in a vector environment (a bug, please report it): {}",
+        crate::errors::panic_reason(&*payload)
+    )
+}
+
+/// A worker: wait for a job (spinning if `spin`, then parked), run it on its member, report.
+fn work<T>(mailbox: &Mailbox<T>, member: &Mutex<T>, range: Range<usize>, spin: bool) {
     let mut seen = 0;
     loop {
         let idle = Instant::now();
@@ -140,7 +156,7 @@ fn work<T>(mailbox: &Mailbox<T>, member: &Mutex<T>, range: Range<usize>) {
             if mailbox.posted.load(Ordering::Acquire) != seen {
                 break;
             }
-            if idle.elapsed() < SPIN {
+            if spin && idle.elapsed() < SPIN {
                 std::hint::spin_loop();
             } else {
                 std::thread::park_timeout(Duration::from_millis(50));
@@ -150,7 +166,7 @@ fn work<T>(mailbox: &Mailbox<T>, member: &Mutex<T>, range: Range<usize>) {
         let job = lock(&mailbox.job).ok().and_then(|j| j.clone());
         let result = match (job, lock(member)) {
             (Some(job), Ok(mut m)) => catch_unwind(AssertUnwindSafe(|| job.run(&mut m, range.clone())))
-                .unwrap_or_else(|_| Err("an environment panicked".into())),
+                .unwrap_or_else(|panic| Err(panicked(panic))),
             (_, Err(e)) => Err(e),
             (None, _) => Ok(()),
         };

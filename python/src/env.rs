@@ -283,7 +283,7 @@ impl Env {
                 slot.env.set_phase(phase).map_err(errors::selection)?;
             }
             let info = py.detach(|| slot.reset(seed)).map_err(errors::selection)?;
-            let observation = observation(py, slot);
+            let observation = observation(py, slot)?;
             Ok((observation, InfoRow::of(slot, &info, None).to_dict(py)?))
         })
     }
@@ -298,17 +298,17 @@ impl Env {
         let action = action_of(action, &self.loop_names)?;
         self.with_slot("step", |slot| {
             let r = py.detach(|| slot.step(action)).map_err(errors::selection)?;
-            let observation = observation(py, slot);
+            let observation = observation(py, slot)?;
             let info = InfoRow::of(slot, &r.info, Some(&r)).to_dict(py)?;
             Ok((observation, r.reward, r.terminated, r.truncated, info))
         })
     }
 }
 
-fn observation<'py>(py: Python<'py>, slot: &Slot) -> Bound<'py, PyArray1<f32>> {
+fn observation<'py>(py: Python<'py>, slot: &Slot) -> PyResult<Bound<'py, PyArray1<f32>>> {
     let mut features = [0.0f32; OBSERVATION_LEN];
-    slot.env.write_observation(&mut features);
-    PyArray1::from_slice(py, &features)
+    slot.env.write_observation(&mut features).map_err(errors::selection)?;
+    Ok(PyArray1::from_slice(py, &features))
 }
 
 /// Every environment's observation has the 100 features the spaces declare.

@@ -60,16 +60,10 @@ pub fn bat(e: BatError) -> PyErr {
 pub fn guarded<T>(what: &str, f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(result) => result,
-        Err(payload) => {
-            let reason = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
-            Err(PyRuntimeError::new_err(format!(
-                "internal error in Brooks during {what} (a bug, please report it): {reason}"
-            )))
-        }
+        Err(payload) => Err(PyRuntimeError::new_err(format!(
+            "internal error in Brooks during {what} (a bug, please report it): {}",
+            panic_reason(&*payload)
+        ))),
     }
 }
 
@@ -84,14 +78,23 @@ pub fn lock<T>(state: &Mutex<T>) -> PyResult<MutexGuard<'_, T>> {
     })
 }
 
+/// What a panic said.
+pub fn panic_reason(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
 /// Run `f` on the state behind `state` ([`lock`]), under [`guarded`].
 pub fn with_locked<S, T>(what: &str, state: &Mutex<S>, f: impl FnOnce(&mut S) -> PyResult<T>) -> PyResult<T> {
     guarded(what, || f(&mut *lock(state)?))
 }
 
-/// The error of an environment whose state an internal error left unknown.
+/// The error of an object (an environment, a policy) whose state an internal error left unknown.
 pub fn broken() -> PyErr {
-    PyRuntimeError::new_err("this environment was left broken by an earlier internal error; make a new one")
+    PyRuntimeError::new_err("this object was left broken by an earlier internal error; make a new one")
 }
 
 /// A panic inside the guard, for the test that a panic reaches Python as a `RuntimeError`

@@ -37,6 +37,12 @@ impl Policy {
         guarded("loading a policy", || {
             let parsed: PolicySource = source.parse().unwrap_or_else(|never| match never {});
             let policy = brooks_bat::Policy::load(&parsed).map_err(errors::bat)?;
+            let inputs = policy.meta.architecture.inputs;
+            if inputs != OBSERVATION_LEN {
+                return Err(PyValueError::new_err(format!(
+                    "{parsed}: the network takes {inputs} inputs; the bat's observation has {OBSERVATION_LEN}"
+                )));
+            }
             Ok(Self {
                 actions: policy.meta.actions.clone(),
                 hash: policy.hash,

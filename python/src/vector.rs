@@ -4,7 +4,7 @@
 //! the single `Env` reset with the same seeds: `reset(seed=s)` gives it `s + i`, and later
 //! resets continue its own seed stream ([`crate::env::stream_seed`]).
 //!
-//! The environments are split into one run per core ([`crate::crew`]): the caller steps the
+//! The environments are split into one run per thread ([`crate::crew`]): the caller steps the
 //! first run, a worker each of the others, always the same one.
 
 use crate::crew::{Crew, Job};
@@ -25,7 +25,7 @@ enum Outcome {
     Step(StepResult),
 }
 
-/// The environments one worker owns, with their state between steps.
+/// The environments one thread (the caller or a worker) owns, with their state between steps.
 struct Chunk {
     slots: Vec<Slot>,
     /// Whether each episode ended at the last step (the next step resets it).
@@ -50,7 +50,7 @@ impl Chunk {
         let rows = self.observations.chunks_mut(OBSERVATION_LEN);
         for (((slot, row), outcome), seed) in self.slots.iter_mut().zip(rows).zip(&mut self.outcomes).zip(seeds) {
             *outcome = Some(Outcome::Reset(slot.reset(*seed)?));
-            slot.env.write_observation(row);
+            slot.env.write_observation(row)?;
         }
         self.ended.iter_mut().for_each(|e| *e = false);
         Ok(())
@@ -73,7 +73,7 @@ impl Chunk {
                 *ended = r.terminated || r.truncated;
                 Outcome::Step(r)
             });
-            slot.env.write_observation(row);
+            slot.env.write_observation(row)?;
         }
         Ok(())
     }
@@ -107,11 +107,18 @@ struct Inner {
 }
 
 impl Inner {
-    /// Run `job` on every run of environments, the GIL released.
-    fn run(&mut self, py: Python<'_>, job: Arc<dyn Job<Chunk>>) -> PyResult<()> {
+    /// Run `job` on every run of environments, the GIL released. An error may come after
+    /// some environments moved: a step's leaves the vector env broken; a reset's leaves it
+    /// needing a reset (which restores every environment).
+    fn run(&mut self, py: Python<'_>, job: Arc<dyn Job<Chunk>>, resetting: bool) -> PyResult<()> {
         let result = py.detach(|| self.crew.run(job));
-        // An error may come after some environments moved.
-        self.broken = result.is_err();
+        if result.is_err() {
+            if resetting {
+                self.started = false;
+            } else {
+                self.broken = true;
+            }
+        }
         result.map_err(PyRuntimeError::new_err)
     }
 
@@ -139,7 +146,8 @@ impl VectorEnv {
 
 #[pymethods]
 impl VectorEnv {
-    /// `threads`: the workers (default: one per core, at most one per environment).
+    /// `threads`: the threads that step, the caller's included (default: one per core, at
+    /// most one per environment).
     #[new]
     #[pyo3(signature = (num_envs, spec=None, *, schedule=None, phase=None, bank="procedural", bank_seed=1, threads=None))]
     #[allow(clippy::too_many_arguments)]
@@ -228,7 +236,8 @@ impl VectorEnv {
                     }
                 }
             }
-            inner.run(py, Arc::new(ResetJob(seeds)))?;
+            check_out(inner, out)?;
+            inner.run(py, Arc::new(ResetJob(seeds)), true)?;
             inner.started = true;
             copy_out(inner, out)?;
             infos(py, inner)
@@ -274,7 +283,8 @@ impl VectorEnv {
                 .zip(&ended)
                 .map(|(a, ended)| if *ended { Ok(0) } else { action_of(a, &self.loop_names) })
                 .collect::<PyResult<_>>()?;
-            inner.run(py, Arc::new(StepJob(actions)))?;
+            check_out(inner, out)?;
+            inner.run(py, Arc::new(StepJob(actions)), false)?;
             copy_out(inner, out)?;
             let (mut rewards, mut terminated, mut truncated) = (Vec::new(), Vec::new(), Vec::new());
             for chunk in inner.chunks()?.iter() {
@@ -298,7 +308,8 @@ impl VectorEnv {
     }
 }
 
-fn copy_out(inner: &Inner, out: &Bound<'_, PyArray2<f32>>) -> PyResult<()> {
+/// Refuse an observation buffer that cannot take every observation, before anything moves.
+fn check_out(inner: &Inner, out: &Bound<'_, PyArray2<f32>>) -> PyResult<()> {
     let mut out = out.try_readwrite()?;
     let slice = out.as_slice_mut()?;
     if slice.len() != inner.num_envs * OBSERVATION_LEN {
@@ -308,6 +319,13 @@ fn copy_out(inner: &Inner, out: &Bound<'_, PyArray2<f32>>) -> PyResult<()> {
             inner.num_envs * OBSERVATION_LEN
         )));
     }
+    Ok(())
+}
+
+fn copy_out(inner: &Inner, out: &Bound<'_, PyArray2<f32>>) -> PyResult<()> {
+    check_out(inner, out)?;
+    let mut out = out.try_readwrite()?;
+    let slice = out.as_slice_mut()?;
     let mut rows = slice.chunks_mut(OBSERVATION_LEN);
     for chunk in inner.chunks()?.iter() {
         // The chunk's rows first: `zip` stops on them without taking a row of `out` too much.

@@ -50,7 +50,7 @@ def test_spaces_and_info_say_what_the_bat_does():
             ended = True
             break
         assert "outcome" not in info, "the outcome comes with the last step"
-    assert ended, "box-maze ends within 600 steps"
+    assert ended, "box-maze ends within its 600-step limit"
     assert info["outcome"] in {"success", "miss", "bail", "wrong_way", "collision_intentional", "collision_accidental"}
     assert info["episode_length"] == t + 1
 

@@ -88,6 +88,29 @@ def test_observations_go_into_one_preallocated_array():
     assert a is not b
 
 
+def test_a_bad_observation_buffer_is_refused_before_anything_moves():
+    from brooks import _brooks
+
+    core = _brooks.VectorEnv(2, BOX_MAZE)
+    out = np.zeros((2, 100), dtype=np.float32)
+    core.reset([1, 2], out)
+    with pytest.raises(ValueError, match="holds 100 values, the environments write 200"):
+        core.step([1, 1], np.zeros((1, 100), dtype=np.float32))
+    fresh = _brooks.VectorEnv(2, BOX_MAZE)
+    fresh_out = np.zeros((2, 100), dtype=np.float32)
+    fresh.reset([1, 2], fresh_out)
+    core.step([1, 1], out)
+    fresh.step([1, 1], fresh_out)
+    np.testing.assert_array_equal(out, fresh_out)
+
+
+def test_close_stops_the_vector_env():
+    vector = brooks.BrooksVectorEnv(N, BOX_MAZE)
+    vector.reset(seed=1)
+    vector.close()
+    assert vector.closed
+
+
 def test_seeds_may_be_given_one_per_environment():
     vector = brooks.BrooksVectorEnv(N, BOX_MAZE)
     a, _ = vector.reset(seed=[7, 8, 9])
