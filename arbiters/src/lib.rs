@@ -7,6 +7,7 @@
 //! | [`Fixed`] | always the same loop (a baseline) |
 //! | [`RandomChoice`] | a uniformly random loop from the arbiter's seeded stream (a baseline) |
 //! | [`Fusion`] | blends all proposals with utility weights (a `Fuse` decision) |
+//! | [`Utility`] | a scorer per loop from the input, the highest score drives, with hysteresis (big-brain's scorers and pickers) |
 //! | [`EchoRule`] | the echo-only bat baseline: approach an isolated short packet, else avoid |
 //! | [`Oracle`] | approach when the world's ground truth puts the food within hearing (privileged) |
 //!
@@ -23,6 +24,7 @@ pub mod oracle;
 pub mod priority;
 pub mod random;
 pub mod rule;
+pub mod utility;
 
 pub use echo_rule::{EchoRule, EchoRuleConfig};
 pub use fixed::Fixed;
@@ -31,6 +33,7 @@ pub use oracle::{Oracle, OracleConfig};
 pub use priority::{Layer, Priority};
 pub use random::RandomChoice;
 pub use rule::{Comparison, Rule, RuleError, Threshold, ThresholdSpec};
+pub use utility::{Scorer, Utility};
 
 use std::borrow::Cow;
 

@@ -220,3 +220,33 @@ proptest::proptest! {
         proptest::prop_assert_eq!(three, shuffled);
     }
 }
+
+/// A utility arbiter over the bat's cues, with a third loop scored from the IID.
+fn bat_utility() -> brooks_arbiters::Utility<P, F> {
+    brooks_arbiters::Utility::new(0.1)
+        .unwrap()
+        .score("avoid", |i: &ArbiterInput<'_, P, F>| {
+            1.0 - i.cues.onset_distance_m / 3.5
+        })
+        .score("approach", |i: &ArbiterInput<'_, P, F>| i.cues.onset_distance_m / 3.5)
+        .score("dock", |i: &ArbiterInput<'_, P, F>| 1.0 - i.cues.iid_db.abs() / 12.0)
+}
+
+#[test]
+fn the_utility_arbiter_satisfies_the_arbiter_contract() {
+    let config = ContractConfig::default();
+    check_arbiter(bat_utility, cases(THREE), config).unwrap();
+    let two = || {
+        brooks_arbiters::Utility::new(0.1)
+            .unwrap()
+            .score("avoid", |i: &ArbiterInput<'_, P, F>| {
+                1.0 - i.cues.onset_distance_m / 3.5
+            })
+            .score("approach", |i: &ArbiterInput<'_, P, F>| i.cues.onset_distance_m / 3.5)
+    };
+    for loops in [BAT, REVERSED] {
+        check_arbiter(two, cases(loops), config).unwrap();
+    }
+    let names: Vec<Cow<'static, str>> = BAT.iter().map(|n| Cow::Borrowed(*n)).collect();
+    assert!(bat_utility().accepts(&names).unwrap_err().contains("dock"));
+}
