@@ -29,6 +29,8 @@ type FirstError = Arc<Mutex<Option<PyErr>>>;
 struct CallableArbiter {
     callable: Py<PyAny>,
     features: Vec<f32>,
+    /// The agent's loop names, for messages (filled at the first decision; fixed per agent).
+    loop_names: Vec<String>,
     error: FirstError,
     cancel: Arc<AtomicBool>,
 }
@@ -42,11 +44,13 @@ impl CallableArbiter {
             )));
         }
         input.percept.write_features(&mut self.features);
-        let loop_names: Vec<String> = input.loop_names.iter().map(|n| n.to_string()).collect();
+        if self.loop_names.len() != input.loop_names.len() {
+            self.loop_names = input.loop_names.iter().map(|n| n.to_string()).collect();
+        }
         Python::attach(|py| {
             let observation = PyArray1::from_slice(py, &self.features);
             let action = self.callable.call1(py, (observation,))?;
-            action_of(action.bind(py), &loop_names)
+            action_of(action.bind(py), &self.loop_names)
         })
     }
 }
@@ -111,6 +115,7 @@ pub fn run_battery(
                         Ok(Box::new(CallableArbiter {
                             callable,
                             features: vec![0.0; OBSERVATION_LEN],
+                            loop_names: Vec::new(),
                             error: first.clone(),
                             cancel: cancel.clone(),
                         }))

@@ -322,8 +322,8 @@ fn check_out(inner: &Inner, out: &Bound<'_, PyArray2<f32>>) -> PyResult<()> {
     Ok(())
 }
 
+/// Copy the observations into `out`, which [`check_out`] accepted before the run.
 fn copy_out(inner: &Inner, out: &Bound<'_, PyArray2<f32>>) -> PyResult<()> {
-    check_out(inner, out)?;
     let mut out = out.try_readwrite()?;
     let slice = out.as_slice_mut()?;
     let mut rows = slice.chunks_mut(OBSERVATION_LEN);

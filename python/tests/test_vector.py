@@ -105,9 +105,20 @@ def test_a_bad_observation_buffer_is_refused_before_anything_moves():
 
 
 def test_close_stops_the_vector_env():
-    vector = brooks.BrooksVectorEnv(N, BOX_MAZE)
+    """close() joins the worker threads (counted as the process's tasks, on Linux)."""
+    import gc
+    import os
+
+    tasks = "/proc/self/task"
+    if not os.path.isdir(tasks):
+        pytest.skip("counting threads needs /proc")
+    before = len(os.listdir(tasks))
+    vector = brooks.BrooksVectorEnv(3, BOX_MAZE, threads=3)
     vector.reset(seed=1)
+    assert len(os.listdir(tasks)) == before + 2, "the caller and two workers"
     vector.close()
+    gc.collect()
+    assert len(os.listdir(tasks)) == before
     assert vector.closed
 
 
