@@ -42,6 +42,10 @@ pub struct CompareArgs {
 
 pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     let spec = experiments::load(&args.spec)?;
+    // The nectar bat (`brooks-docking`) flies the experiments that name its cues.
+    if spec.agent.cues == brooks_docking::assembly::CUES {
+        return docking(args, &spec);
+    }
     let bat = Bat::reference()?;
     let bank = args.bank.open(&bat.catalog.classes, args.bank_seed)?;
     let registry = &bat.arbiters;
@@ -107,6 +111,117 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
                 "arbiters": all,
                 "loop_shares": shares_by_arbiter,
             })
+        );
+    }
+    Ok(())
+}
+
+/// The arbiters compared on a docking experiment when `--arbiters` is left at its default.
+const DOCKING_DEFAULT: [&str; 3] = ["utility", "subsumption", "random"];
+
+/// `brooks compare` on a docking experiment: the docking labels, and how often each other
+/// arbiter would have chosen otherwise on the steps each one flew.
+fn docking(args: &CompareArgs, spec: &brooks_worlds::experiment::ExperimentSpec) -> Result<(), Box<dyn Error>> {
+    use brooks_docking::labeller::LABELS;
+    let nectar = brooks_docking::NectarBat::new()?;
+    nectar.check(spec)?;
+    let bank = args.bank.open(&nectar.catalog.classes, args.bank_seed)?;
+    let default: Vec<String> = "sen,rule,oracle,priority,fixed:avoid,random"
+        .split(',')
+        .map(String::from)
+        .collect();
+    let names: Vec<String> = if args.arbiters == default {
+        DOCKING_DEFAULT.map(String::from).into()
+    } else {
+        args.arbiters.clone()
+    };
+    let policy = args.policy.clone().map(PolicySource::File);
+    let choices = names
+        .iter()
+        .map(|name| {
+            nectar
+                .choose(name, policy.as_ref().filter(|_| name == "sen"))
+                .map_err(Box::new)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let config = nectar.battery_config(spec, args.episodes.unwrap_or(spec.run.episodes), args.seed);
+    let mut table = String::new();
+    let _ = writeln!(
+        table,
+        "{}: {} episodes per arbiter, seed {} (the same episodes for every arbiter)\n",
+        spec.name, config.episodes, args.seed
+    );
+    let others: Vec<String> = names.iter().map(|n| format!("≠ {n}")).collect();
+    let _ = writeln!(
+        table,
+        "| arbiter | {} | loops driving (%) | {} | s |",
+        LABELS.join(" | "),
+        others.join(" | ")
+    );
+    let _ = writeln!(
+        table,
+        "| --- |{} --- |{} ---: |",
+        " ---: |".repeat(LABELS.len()),
+        " ---: |".repeat(names.len())
+    );
+    let mut all = serde_json::Map::new();
+    for (i, choice) in choices.iter().enumerate() {
+        let t0 = Instant::now();
+        let shadows: Vec<_> = choices
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(_, c)| c.clone())
+            .collect();
+        let (report, counts) = nectar.battery_shadowed(spec, bank.clone(), choice, &shadows, &config)?;
+        let labels: Vec<String> = LABELS.map(String::from).into();
+        let rates = report.label_rates(&labels);
+        let cells: Vec<String> = rates.iter().map(|(_, r)| format!("{:.1}", 100.0 * r)).collect();
+        let shares = report.loop_shares();
+        let driving: Vec<String> = shares.iter().map(|(n, s)| format!("{n} {:.1}", 100.0 * s)).collect();
+        let mut differ = Vec::new();
+        let mut differ_json = serde_json::Map::new();
+        let mut k = 0;
+        for (j, other) in choices.iter().enumerate() {
+            if j == i {
+                differ.push("—".to_string());
+                continue;
+            }
+            let share = counts.share(k);
+            k += 1;
+            differ.push(format!("{:.1}", 100.0 * share));
+            differ_json.insert(other.name().to_string(), json!(share));
+        }
+        let _ = writeln!(
+            table,
+            "| {} | {} | {} | {} | {:.1} |",
+            choice.name(),
+            cells.join(" | "),
+            driving.join(", "),
+            differ.join(" | "),
+            t0.elapsed().as_secs_f64()
+        );
+        let rates: serde_json::Map<String, serde_json::Value> = rates.into_iter().map(|(l, r)| (l, json!(r))).collect();
+        let shares: serde_json::Map<String, serde_json::Value> =
+            shares.into_iter().map(|(n, s)| (n, json!(s))).collect();
+        all.insert(
+            choice.name().to_string(),
+            json!({ "rates": rates, "loop_shares": shares, "decisions_differ": differ_json,
+                    "steps": counts.steps.load(std::sync::atomic::Ordering::Relaxed) }),
+        );
+    }
+    let _ = writeln!(
+        table,
+        "\n`≠ B`: the share of the steps this arbiter flew on which B would have chosen another loop (%)."
+    );
+    print!("{table}");
+    if let Some(path) = &args.out {
+        std::fs::write(path, &table).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if args.json {
+        println!(
+            "{}",
+            json!({ "experiment": spec.name, "episodes": config.episodes, "arbiters": all })
         );
     }
     Ok(())

@@ -199,10 +199,17 @@ fn open_file_bank(bank: &BankSpec, classes: &ClassRegistry) -> Result<Box<dyn Ec
     }
 }
 
+/// The classes `brooks echo synth` renders: the reference bat's, and the nectar bat's flower
+/// (`brooks-docking`).
+fn synth_classes() -> Result<ClassRegistry> {
+    let mut classes = Bat::reference()?.catalog.classes.as_ref().clone();
+    brooks_docking::assembly::register_classes(&mut classes)?;
+    Ok(classes)
+}
+
 fn synth(a: &SynthArgs) -> Result<()> {
     let grid = BankGrid::reference();
-    let bat = Bat::reference()?;
-    let classes = &bat.catalog.classes;
+    let classes = &synth_classes()?;
     let id = class_of(classes, &a.class)?;
     let class = classes.class(id);
     if !a.aspect.is_finite() {
@@ -405,5 +412,8 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("registered: pole, plant"));
+        let with_flower = synth_classes().unwrap();
+        let flower = with_flower.class(class_of(&with_flower, "flower").unwrap());
+        assert!(flower.is_oriented());
     }
 }

@@ -1,0 +1,349 @@
+//! The nectar bat, assembled from Brooks' public parts the way `brooks-bat` assembles the
+//! foraging one: its ear (cochlea and spectral stage), its cues, its loops (`avoid` and
+//! `approach` of the foraging bat, and `dock`) and its arbiters by name, EchoVR with the
+//! flower registered beside the reference classes, and the framework's battery runner.
+
+use crate::cues::{DockingCueExtractor, DockingCues, FlowerTemplates};
+use crate::dock::{Dock, DockConfig};
+use crate::ear::{DockingEar, DockingPercept};
+use crate::flower::{self, FlowerModel, FLOWER};
+use crate::labeller::{DockingLabeller, DockingOutcome, DockingRules};
+use crate::shadow::{Disagreements, Shadowed};
+use crate::DockingError;
+use brooks::battery::{run_battery, BatteryConfig, BatteryReport};
+use brooks::registry::Registry;
+use brooks::{Agent, Arbiter, ArbiterInput, AssemblyError, Behavior, BoxedBehavior, Sensor as _};
+use brooks_arbiters::{Fixed, Layer, Priority, RandomChoice, Utility};
+use brooks_bat::{Policy, PolicySource};
+use brooks_behaviors::{Approach, Avoid};
+use brooks_worlds::classes::ClassRegistry;
+use brooks_worlds::echo_bank::EchoBank;
+use brooks_worlds::echo_vr::EchoVr;
+use brooks_worlds::experiment::{Catalog, ExperimentSpec, World};
+use std::sync::Arc;
+
+/// The cue extractor a docking experiment names (`[agent] cues = "spectral"`).
+pub const CUES: &str = "spectral";
+/// The labeller a docking experiment names (`[protocol] labeller = "docking"`).
+pub const LABELLER: &str = "docking";
+
+/// A loop of the nectar bat.
+pub type DockingLoop = dyn Behavior<DockingCues> + Send;
+/// An arbiter of the nectar bat.
+pub type DockingArbiter = Box<dyn Arbiter<DockingPercept, DockingCues> + Send>;
+/// The nectar bat.
+pub type DockingAgent = Agent<DockingEar, DockingCueExtractor, DockingArbiter>;
+/// Its loops by name.
+pub type LoopRegistry = Registry<DockingLoop, ()>;
+/// Its arbiters by name; a learned one gets its policy.
+pub type ArbiterRegistry = Registry<dyn Arbiter<DockingPercept, DockingCues> + Send, Option<Arc<Policy>>>;
+/// A docking battery's results.
+pub type DockingReport = BatteryReport<DockingOutcome>;
+
+type Input<'a> = ArbiterInput<'a, DockingPercept, DockingCues>;
+
+/// The names the arbiters route by.
+const AVOID: &str = "avoid";
+const SEARCH: &str = "approach";
+const DOCK: &str = "dock";
+
+/// A flower-like echo scores at least this (subsumption's layer, the labeller's default).
+pub const FLOWER_LIKE: f64 = 0.9;
+
+/// Whether the loop that drove at the previous step is `name`.
+fn drove(i: &Input<'_>, name: &str) -> bool {
+    i.previous.and_then(|p| i.loop_names.get(p)).is_some_and(|n| n == name)
+}
+
+/// Whether the bat is docking: the echo is flower-like, or the dock loop drove and the
+/// flower is still close (within 0.5 m the emission leak hides the flower's spectrum).
+fn docking(i: &Input<'_>) -> bool {
+    i.cues.flower_score >= FLOWER_LIKE || (drove(i, DOCK) && i.cues.echo.onset_distance_m <= 0.6)
+}
+
+/// Brooks' subsumption for the nectar bat: avoid above dock above search. Avoid takes the body
+/// for a near echo that is not the flower being docked at; dock for a flower-like echo (and
+/// keeps it through the last half metre); else the bat searches.
+pub fn subsumption() -> Priority<DockingPercept, DockingCues> {
+    Priority::new(
+        vec![
+            Layer::new("obstacle-near", AVOID, |i: &Input<'_>| {
+                i.cues.echo.onset_distance_m <= 0.8 && !docking(i)
+            }),
+            Layer::new("flower-echo", DOCK, docking),
+        ],
+        SEARCH,
+    )
+}
+
+/// The utility arbiter for the nectar bat: graded scores, hysteresis 0.15.
+/// - avoid: the nearer a non-flower echo (full at 0.4 m, none beyond 1 m), the more;
+/// - dock: as flower-like as the echo is, the more so the nearer; it keeps 0.9 through the
+///   last half metre once it drives;
+/// - search (approach): a constant 0.4, the default when nothing else is wanted.
+pub fn utility() -> Result<Utility<DockingPercept, DockingCues>, String> {
+    Ok(Utility::new(0.15)?
+        .score(AVOID, |i: &Input<'_>| {
+            let near = ((1.2 - i.cues.echo.onset_distance_m) / 0.6).clamp(0.0, 1.0);
+            near * (1.0 - i.cues.flower_score)
+        })
+        .score(DOCK, |i: &Input<'_>| {
+            let near = ((3.0 - i.cues.echo.onset_distance_m) / 2.0).clamp(0.5, 1.0);
+            let held = if drove(i, DOCK) && i.cues.echo.onset_distance_m <= 0.6 {
+                0.9
+            } else {
+                0.0
+            };
+            (i.cues.flower_score * near).max(held)
+        })
+        .score(SEARCH, |_: &Input<'_>| 0.4))
+}
+
+/// The arbiters every nectar bat knows.
+pub fn arbiters() -> ArbiterRegistry {
+    let mut r = ArbiterRegistry::new("arbiter");
+    let _ = r.register(
+        "sen",
+        "the learned strategy-selection network of a policy file (--policy)",
+        |_, policy: &Option<Arc<Policy>>| {
+            let policy = policy.as_ref().ok_or("needs a policy file (--policy)")?;
+            Ok(Box::new(policy.sen.clone()))
+        },
+    );
+    let _ = r.register("subsumption", "avoid above dock above search", |_, _| {
+        Ok(Box::new(subsumption()))
+    });
+    let _ = r.register(
+        "utility",
+        "graded scores per loop, highest wins, hysteresis 0.15",
+        |_, _| Ok(Box::new(utility()?)),
+    );
+    let _ = r.register("fixed", "always the loop after the colon", |param, _| {
+        let name = param.ok_or("name the loop: fixed:LOOP")?;
+        Ok(Box::new(Fixed::new(name.to_string())))
+    });
+    let _ = r.register("random", "a uniformly random loop each step", |_, _| {
+        Ok(Box::new(RandomChoice))
+    });
+    r
+}
+
+/// Register the flower in `classes` (with its default model).
+pub fn register_classes(classes: &mut ClassRegistry) -> Result<(), DockingError> {
+    let class = flower::flower(FlowerModel::default()).map_err(DockingError::Invalid)?;
+    classes
+        .register(class)
+        .map_err(|e| DockingError::Invalid(e.to_string()))?;
+    Ok(())
+}
+
+/// An arbiter chosen by name, with the policy a learned one flies.
+#[derive(Clone, Debug)]
+pub struct ArbiterChoice {
+    name: String,
+    policy: Option<Arc<Policy>>,
+}
+
+impl ArbiterChoice {
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+/// The nectar bat's parts by name, and the world parts it flies in.
+pub struct NectarBat {
+    pub catalog: Catalog,
+    pub loops: LoopRegistry,
+    pub arbiters: ArbiterRegistry,
+    templates: Arc<FlowerTemplates>,
+}
+
+impl NectarBat {
+    /// The reference classes with the flower, the three loops and the arbiters of
+    /// [`arbiters`]; the flower templates are learned once here.
+    pub fn new() -> Result<Self, DockingError> {
+        let mut catalog = brooks_bat::assembly::reference_catalog()?;
+        let mut classes = catalog.classes.as_ref().clone();
+        register_classes(&mut classes)?;
+        catalog.classes = Arc::new(classes);
+        let templates = FlowerTemplates::learn(&catalog.classes, &mut DockingEar::default().spectral)
+            .map_err(DockingError::Invalid)?;
+        let mut loops = LoopRegistry::new("loop");
+        let invalid = |e: brooks::RegistryError| DockingError::Invalid(e.to_string());
+        loops
+            .register(AVOID, "the foraging bat's avoid loop (§4.1)", |_, _| {
+                Ok(Box::new(Avoid))
+            })
+            .map_err(invalid)?;
+        loops
+            .register(SEARCH, "the foraging bat's approach loop, as search (§4.2)", |_, _| {
+                Ok(Box::new(Approach))
+            })
+            .map_err(invalid)?;
+        loops
+            .register(DOCK, "home on the flower, slow down, hover in", |_, _| {
+                Ok(Box::new(Dock::new(DockConfig::default())?))
+            })
+            .map_err(invalid)?;
+        Ok(Self {
+            catalog,
+            loops,
+            arbiters: arbiters(),
+            templates: Arc::new(templates),
+        })
+    }
+
+    /// `name` from the registry; a policy flies `sen`. Built once, so that an unknown name
+    /// fails before any run.
+    pub fn choose(&self, name: &str, policy: Option<&PolicySource>) -> Result<ArbiterChoice, DockingError> {
+        let policy = match (name, policy) {
+            ("sen", Some(source)) => Some(Arc::new(Policy::load(source)?)),
+            ("sen", None) => {
+                return Err(DockingError::Invalid(
+                    "the nectar bat has no committed policy: give `sen` a policy file (--policy)".into(),
+                ))
+            }
+            _ => None,
+        };
+        let choice = ArbiterChoice {
+            name: name.to_string(),
+            policy,
+        };
+        self.arbiters
+            .make(&choice.name, &choice.policy)
+            .map_err(AssemblyError::from)?;
+        Ok(choice)
+    }
+
+    /// Check that `spec` is a docking experiment, naming the key at fault.
+    pub fn check(&self, spec: &ExperimentSpec) -> Result<DockingRules, DockingError> {
+        let fault = |key: &str, reason: String| DockingError::Key {
+            origin: spec.origin.clone(),
+            key: key.to_string(),
+            reason,
+        };
+        if spec.agent.cues != CUES {
+            return Err(fault(
+                "agent.cues",
+                format!("the nectar bat's cues are `{CUES}`, not `{}`", spec.agent.cues),
+            ));
+        }
+        if spec.protocol.labeller != LABELLER {
+            return Err(fault(
+                "protocol.labeller",
+                format!(
+                    "the docking task's labeller is `{LABELLER}`, not `{}`",
+                    spec.protocol.labeller
+                ),
+            ));
+        }
+        DockingRules::from_params(&spec.protocol.params).map_err(|(key, reason)| fault(&key, reason))
+    }
+
+    /// The world of `spec`, its names resolved against the catalog (with the flower).
+    pub fn world_of(&self, spec: &ExperimentSpec) -> Result<World, DockingError> {
+        Ok(spec.world(&self.catalog)?)
+    }
+
+    /// The nectar bat flying `spec` with `arbiter`.
+    pub fn agent(&self, spec: &ExperimentSpec, arbiter: DockingArbiter) -> Result<DockingAgent, DockingError> {
+        let loops = spec
+            .agent
+            .loops
+            .iter()
+            .map(|name| self.loops.make(name, &()).map_err(AssemblyError::from))
+            .collect::<Result<Vec<BoxedBehavior<DockingCues>>, _>>()
+            .map_err(|source| DockingError::Agent {
+                origin: spec.origin.clone(),
+                key: "agent.loops",
+                source,
+            })?;
+        let cues = DockingCueExtractor::new(self.templates.clone());
+        Agent::new(DockingEar::default(), cues, loops, arbiter, spec.run.dt_s()).map_err(|source| DockingError::Agent {
+            origin: spec.origin.clone(),
+            key: "agent.loops",
+            source,
+        })
+    }
+
+    /// EchoVR for `spec`, synthesising only the samples the ear reads.
+    pub fn echo_vr(&self, spec: &ExperimentSpec, world: &World, bank: Arc<EchoBank>) -> EchoVr {
+        let mut spec = spec.clone();
+        spec.synthesis.samples = spec.synthesis.samples.min(DockingEar::default().samples_read());
+        EchoVr::new(&spec, world, bank)
+    }
+
+    /// A battery config for `spec`, as the foraging bat's.
+    pub fn battery_config(&self, spec: &ExperimentSpec, episodes: u64, seed: u64) -> BatteryConfig {
+        let mut config = BatteryConfig::new(episodes, seed);
+        config.name = spec.name.clone();
+        config.rules = spec.run.rules();
+        config.discards = spec.protocol.discards();
+        config
+    }
+
+    /// Fly `spec` with `choice` for `config.episodes` episodes, labelled by the docking rules.
+    pub fn battery(
+        &self,
+        spec: &ExperimentSpec,
+        bank: Arc<EchoBank>,
+        choice: &ArbiterChoice,
+        config: &BatteryConfig,
+    ) -> Result<DockingReport, DockingError> {
+        Ok(self.battery_shadowed(spec, bank, choice, &[], config)?.0)
+    }
+
+    /// [`NectarBat::battery`], asking each of `shadows` on every step what it would have
+    /// chosen: the report, and how often each chose otherwise (the episodes are the driver's
+    /// alone).
+    pub fn battery_shadowed(
+        &self,
+        spec: &ExperimentSpec,
+        bank: Arc<EchoBank>,
+        choice: &ArbiterChoice,
+        shadows: &[ArbiterChoice],
+        config: &BatteryConfig,
+    ) -> Result<(DockingReport, Arc<Disagreements>), DockingError> {
+        let rules = self.check(spec)?;
+        let world = self.world_of(spec)?;
+        let counts = Disagreements::new(shadows.len());
+        let make = |c: &ArbiterChoice| -> Result<DockingArbiter, AssemblyError> {
+            Ok(self.arbiters.make(&c.name, &c.policy)?)
+        };
+        let build = || -> Result<DockingArbiter, AssemblyError> {
+            if shadows.is_empty() {
+                return make(choice);
+            }
+            let others = shadows.iter().map(make).collect::<Result<Vec<_>, _>>()?;
+            Ok(Box::new(Shadowed::new(make(choice)?, others, counts.clone())))
+        };
+        self.agent(spec, build()?)?;
+        Ok(run_battery(
+            || self.echo_vr(spec, &world, bank.clone()),
+            || {
+                self.agent(spec, build()?).map_err(|e| match e {
+                    DockingError::Agent { source, .. } => source,
+                    other => AssemblyError::Rejected {
+                        arbiter: choice.name.clone(),
+                        loops: spec.agent.loops.clone(),
+                        reason: other.to_string(),
+                    },
+                })
+            },
+            || DockingLabeller::new(rules),
+            config,
+            &|_| {},
+        )
+        .map(|report| (report, counts.clone()))?)
+    }
+
+    /// The flower class's id in the catalog.
+    pub fn flower_class(&self) -> Option<brooks_worlds::classes::ClassId> {
+        self.catalog.classes.id(FLOWER)
+    }
+
+    /// A blank percept of the ear (for tests and tools).
+    pub fn blank_percept(&self) -> DockingPercept {
+        DockingEar::default().blank_percept()
+    }
+}

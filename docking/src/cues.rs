@@ -1,0 +1,216 @@
+//! The docking bat's cues: the foraging bat's echo-onset distance and IID, from the
+//! envelope, and how flower-like the first echo's spectrum is.
+//!
+//! **Flower-likeness** is the Pearson correlation of the echo's log power spectrum with the
+//! flower's, learned once from the flower's own echoes: one template per recording distance,
+//! straight ahead and square to the opening, because the floor's copy of every echo follows
+//! it by a delay that depends on range and colours every class's spectrum alike. The echo is
+//! compared with the two templates whose onsets lie nearest to its own, and the better match
+//! counts; a negative correlation scores 0, silence scores 0. A correlation does not change
+//! when the recording is scaled.
+
+use crate::ear::DockingPercept;
+use crate::flower::FLOWER;
+use crate::spectrum::{OnsetSpectrum, SpectralStage};
+use brooks::{CueContext, CueExtractor, CueFrame, CueKind};
+use brooks_behaviors::{EchoCueExtractor, EchoCues};
+use brooks_worlds::classes::{ClassId, ClassRegistry};
+use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
+use brooks_worlds::echo_bank::CellId;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// Power below this fraction of the band's peak counts as this fraction (−30 dB): the
+/// log spectrum's deepest notches are not measured below the noise.
+const LOG_FLOOR: f64 = 1e-3;
+
+/// The spectrum in dB re its peak, floored, with its mean removed and scaled to unit norm:
+/// the correlation of two such shapes is their dot product. `None` for silence.
+fn shape(power: &[f64], out: &mut Vec<f64>) -> bool {
+    out.clear();
+    let peak = power.iter().copied().filter(|p| p.is_finite()).fold(0.0f64, f64::max);
+    if peak <= 0.0 || power.is_empty() {
+        return false;
+    }
+    out.extend(power.iter().map(|p| {
+        let r = if p.is_finite() { p / peak } else { 0.0 };
+        10.0 * r.max(LOG_FLOOR).log10()
+    }));
+    let mean = out.iter().sum::<f64>() / out.len() as f64;
+    out.iter_mut().for_each(|v| *v -= mean);
+    let norm = out.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if !(norm > 0.0 && norm.is_finite()) {
+        return false;
+    }
+    out.iter_mut().for_each(|v| *v /= norm);
+    true
+}
+
+/// The flower's spectra as the bat has learned them: (onset sample, shape) per distance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlowerTemplates {
+    templates: Vec<(usize, Vec<f64>)>,
+}
+
+impl FlowerTemplates {
+    /// Learn the templates from the flower class of `classes`, as the embedded procedural bank
+    /// renders it (seed 1, the first repeat), through `stage`.
+    pub fn learn(classes: &ClassRegistry, stage: &mut SpectralStage) -> Result<Self, String> {
+        let id = classes.resolve(FLOWER).map_err(|e| e.to_string())?;
+        let class = classes.class(id);
+        let source = ProceduralSource::new(ProceduralConfig::default());
+        let mut spectrum = OnsetSpectrum::default();
+        let mut templates = Vec::new();
+        for &distance_m in &class.distances_m {
+            let cell = CellId {
+                class: ClassId(id.0),
+                distance_m,
+                azimuth_deg: 0,
+                aspect_deg: 0,
+            };
+            let left = source.recording(class, cell, 0, true);
+            let right = source.recording(class, cell, 0, false);
+            stage.analyse(&left, &right, &mut spectrum);
+            let mut s = Vec::new();
+            if let (Some(onset), true) = (spectrum.onset_sample, shape(&spectrum.power, &mut s)) {
+                templates.push((onset, s));
+            }
+        }
+        if templates.is_empty() {
+            return Err("the flower's echo is never heard: no template to learn".into());
+        }
+        templates.sort_by_key(|t| t.0);
+        Ok(Self { templates })
+    }
+
+    /// How flower-like `spectrum` is, in [0, 1]; `scratch` holds its shape.
+    pub fn score(&self, spectrum: &OnsetSpectrum, scratch: &mut Vec<f64>) -> f64 {
+        let Some(onset) = spectrum.onset_sample else {
+            return 0.0;
+        };
+        if !shape(&spectrum.power, scratch) {
+            return 0.0;
+        }
+        // The first template at or after the onset, and the one before it.
+        let after = self.templates.partition_point(|t| t.0 < onset);
+        let nearest = [after.checked_sub(1), Some(after)];
+        let best = nearest
+            .iter()
+            .flatten()
+            .filter_map(|&i| self.templates.get(i))
+            .filter(|t| t.1.len() == scratch.len())
+            .map(|t| t.1.iter().zip(scratch.iter()).map(|(a, b)| a * b).sum::<f64>())
+            .fold(0.0f64, f64::max);
+        if best.is_finite() {
+            best.clamp(0.0, 1.0)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The cues of one call. Units in the names.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DockingCues {
+    /// The foraging bat's cues, from the envelope.
+    #[serde(flatten)]
+    pub echo: EchoCues,
+    /// How flower-like the first echo's spectrum is, [0, 1].
+    pub flower_score: f64,
+    /// 1 when the spectral stage heard no echo past the emission leak.
+    pub spectrum_silent: f64,
+}
+
+impl AsRef<EchoCues> for DockingCues {
+    fn as_ref(&self) -> &EchoCues {
+        &self.echo
+    }
+}
+
+impl CueFrame for DockingCues {
+    const NAMES: &'static [&'static str] = &[
+        "onset_bin",
+        "onset_distance_m",
+        "iid_db",
+        "window_left",
+        "window_right",
+        "silent",
+        "flower_score",
+        "spectrum_silent",
+    ];
+
+    fn value(&self, index: usize) -> f64 {
+        match index {
+            0..=5 => self.echo.value(index),
+            6 => self.flower_score,
+            7 => self.spectrum_silent,
+            _ => f64::NAN,
+        }
+    }
+
+    fn set(&mut self, index: usize, value: f64) {
+        match index {
+            0..=5 => self.echo.set(index, value),
+            6 => self.flower_score = value,
+            7 => self.spectrum_silent = value,
+            _ => {}
+        }
+    }
+
+    fn kind(index: usize) -> CueKind {
+        match index {
+            0..=5 => EchoCues::kind(index),
+            7 => CueKind::Flag,
+            _ => CueKind::Continuous,
+        }
+    }
+}
+
+/// Fills [`DockingCues`]: the foraging bat's extractor on the envelope, the templates on the
+/// spectrum.
+#[derive(Clone, Debug)]
+pub struct DockingCueExtractor {
+    echo: EchoCueExtractor,
+    templates: Arc<FlowerTemplates>,
+    scratch: Vec<f64>,
+}
+
+impl DockingCueExtractor {
+    pub fn new(templates: Arc<FlowerTemplates>) -> Self {
+        Self {
+            echo: EchoCueExtractor::default(),
+            templates,
+            scratch: Vec::with_capacity(64),
+        }
+    }
+}
+
+impl CueExtractor<DockingPercept> for DockingCueExtractor {
+    type Frame = DockingCues;
+
+    fn reset(&mut self, reference: Option<&DockingPercept>) {
+        self.echo.reset(reference.map(|r| &r.envelope));
+    }
+
+    fn extract(&mut self, percept: &DockingPercept, ctx: &mut CueContext<'_>, frame: &mut DockingCues) {
+        self.echo.extract(&percept.envelope, ctx, &mut frame.echo);
+        frame.flower_score = self.templates.score(&percept.spectrum, &mut self.scratch);
+        frame.spectrum_silent = if percept.spectrum.is_silent() { 1.0 } else { 0.0 };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_shape_is_unit_norm_and_zero_mean_and_silence_has_none() {
+        let mut s = Vec::new();
+        assert!(shape(&[1.0, 4.0, 2.0, 0.0], &mut s));
+        assert!((s.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-12);
+        assert!(s.iter().sum::<f64>().abs() < 1e-12);
+        assert!(!shape(&[0.0; 4], &mut s));
+        assert!(!shape(&[3.0; 4], &mut s), "a flat spectrum has no shape");
+        assert!(!shape(&[], &mut s));
+    }
+}

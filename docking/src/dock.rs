@@ -1,0 +1,271 @@
+//! The docking loop: home on the flower, slow down as the range shrinks, hover in.
+//!
+//! - **Turn**: toward the louder ear, `turn_deg_s_per_db` per dB of IID, clipped at
+//!   `max_turn_deg_s` (the approach loop's law, in SI units and gentler). Well inside the
+//!   flower's cone its echo is the loud one; outside it, the echo fades and the loop is not
+//!   chosen (its arbiter reads the flower cue).
+//! - **Range**: the echo-onset distance while it can be trusted (beyond `reliable_range_m`:
+//!   nearer, the emission leak masks the onset, which reads 0.46 m and then nothing,
+//!   docs/reference-model.md "near-range limit"); below it, dead reckoning from the last
+//!   trusted fix with the distance the body flew since (the efference copy).
+//! - **Speed**: `hover_speed_m_s` within `hover_range_m`, rising linearly with range to
+//!   `max_speed_m_s` at `slow_from_m`: it never grows as the range shrinks.
+//! - **Ending**: success when the range is within `dock_range_m` at hover speed; failure
+//!   when the body has flown `overshoot_m` past the fix without touching the flower (the
+//!   world ends the episode at any contact, and the task's labeller judges its side and
+//!   speed: a contact from the side or the back is the loop's failure there).
+
+use brooks::{Behavior, BehaviorContext, CommandBounds, MotorCommand};
+use brooks_behaviors::EchoCues;
+use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
+
+/// The docking loop's laws. Units in the names.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DockConfig {
+    pub hover_speed_m_s: f64,
+    pub max_speed_m_s: f64,
+    /// At or below this range the loop flies at hover speed.
+    pub hover_range_m: f64,
+    /// At or beyond this range it flies at its top speed.
+    pub slow_from_m: f64,
+    pub turn_deg_s_per_db: f64,
+    pub max_turn_deg_s: f64,
+    /// Onset distances beyond this are trusted as fixes.
+    pub reliable_range_m: f64,
+    /// Docked within this range, m.
+    pub dock_range_m: f64,
+    /// Flown this far past the fix without contact: the flower was missed, m.
+    pub overshoot_m: f64,
+}
+
+impl Default for DockConfig {
+    fn default() -> Self {
+        Self {
+            hover_speed_m_s: 0.3,
+            max_speed_m_s: 1.5,
+            hover_range_m: 0.2,
+            slow_from_m: 1.5,
+            turn_deg_s_per_db: 100.0,
+            max_turn_deg_s: 500.0,
+            reliable_range_m: 0.5,
+            dock_range_m: 0.08,
+            overshoot_m: 0.3,
+        }
+    }
+}
+
+impl DockConfig {
+    /// The speed at an estimated range, m/s: non-decreasing in range, within
+    /// [hover, max], hover within `hover_range_m`.
+    pub fn speed_m_s(&self, range_m: f64) -> f64 {
+        let span = (self.slow_from_m - self.hover_range_m).max(f64::EPSILON);
+        let x = if range_m.is_nan() {
+            0.0
+        } else {
+            ((range_m - self.hover_range_m) / span).clamp(0.0, 1.0)
+        };
+        self.hover_speed_m_s + (self.max_speed_m_s - self.hover_speed_m_s) * x
+    }
+
+    /// The turn for an IID, rad/s: toward the louder ear (+ = left), at most the bound.
+    pub fn turn_rad_s(&self, iid_db: f64) -> f64 {
+        let max = self.max_turn_deg_s.to_radians();
+        let turn = (self.turn_deg_s_per_db * iid_db).to_radians();
+        if turn.is_nan() {
+            0.0
+        } else {
+            turn.clamp(-max, max)
+        }
+    }
+
+    /// Whether its laws make a loop: finite, 0 ≤ hover ≤ max, ranges ordered.
+    pub fn check(&self) -> Result<(), String> {
+        let values = [
+            self.hover_speed_m_s,
+            self.max_speed_m_s,
+            self.hover_range_m,
+            self.slow_from_m,
+            self.turn_deg_s_per_db,
+            self.max_turn_deg_s,
+            self.reliable_range_m,
+            self.dock_range_m,
+            self.overshoot_m,
+        ];
+        if values.iter().any(|v| !v.is_finite() || *v < 0.0) {
+            return Err("every law of the docking loop must be finite and ≥ 0".into());
+        }
+        if self.hover_speed_m_s > self.max_speed_m_s || self.hover_range_m >= self.slow_from_m {
+            return Err("hover speed ≤ top speed and hover range < slow-from range".into());
+        }
+        Ok(())
+    }
+}
+
+/// The docking loop and its running state (the fix and the distance flown since).
+#[derive(Clone, Debug, Default)]
+pub struct Dock {
+    pub config: DockConfig,
+    fix_m: Option<f64>,
+    flown_m: f64,
+}
+
+impl Dock {
+    pub fn new(config: DockConfig) -> Result<Self, String> {
+        config.check()?;
+        Ok(Self {
+            config,
+            fix_m: None,
+            flown_m: 0.0,
+        })
+    }
+
+    /// The range the loop believes, m, after this call's cues and the last executed command.
+    fn estimate(&mut self, cues: &EchoCues, ctx: &BehaviorContext<'_>) -> f64 {
+        if let Some(c) = ctx.executed {
+            if c.linear_m_s.is_finite() {
+                self.flown_m += c.linear_m_s.max(0.0) * ctx.dt_s;
+            }
+        }
+        let d = cues.onset_distance_m;
+        if !cues.is_silent() && d.is_finite() && d > self.config.reliable_range_m {
+            self.fix_m = Some(d);
+            self.flown_m = 0.0;
+        }
+        match self.fix_m {
+            Some(fix) => fix - self.flown_m,
+            None if d.is_finite() => d,
+            None => self.config.slow_from_m,
+        }
+    }
+}
+
+impl<F: AsRef<EchoCues>> Behavior<F> for Dock {
+    fn propose(&mut self, cues: &F, ctx: &mut BehaviorContext<'_>) -> MotorCommand {
+        let cues = cues.as_ref();
+        let range_m = self.estimate(cues, ctx);
+        let c = &self.config;
+        let speed = c.speed_m_s(range_m.max(0.0));
+        let last_speed = ctx.executed.map_or(f64::INFINITY, |e| e.linear_m_s);
+        if range_m <= c.dock_range_m && last_speed <= c.hover_speed_m_s + 1e-9 && range_m > -c.overshoot_m {
+            ctx.succeed();
+        } else if range_m <= -c.overshoot_m {
+            ctx.fail();
+        }
+        MotorCommand::new(speed, c.turn_rad_s(cues.iid_db))
+    }
+
+    fn name(&self) -> Cow<'static, str> {
+        Cow::Borrowed("dock")
+    }
+
+    fn bounds(&self) -> CommandBounds {
+        let w = self.config.max_turn_deg_s.to_radians();
+        CommandBounds {
+            linear_m_s: (self.config.hover_speed_m_s, self.config.max_speed_m_s),
+            angular_rad_s: (-w, w),
+        }
+    }
+
+    fn reset(&mut self) {
+        self.fix_m = None;
+        self.flown_m = 0.0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use brooks::{LoopStatus, SeedTree};
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Speed never increases as the range shrinks, stays within its bounds, and is at or
+        /// below hover speed in the last 10 cm.
+        #[test]
+        fn the_speed_profile_is_monotone_bounded_and_hovers_at_the_end(a in -1.0f64..5.0, b in -1.0f64..5.0) {
+            let c = DockConfig::default();
+            let (near, far) = if a < b { (a, b) } else { (b, a) };
+            prop_assert!(c.speed_m_s(near) <= c.speed_m_s(far));
+            for r in [a, b] {
+                let v = c.speed_m_s(r);
+                prop_assert!((c.hover_speed_m_s..=c.max_speed_m_s).contains(&v));
+                if r <= 0.1 {
+                    prop_assert!(v <= c.hover_speed_m_s);
+                }
+            }
+        }
+
+        /// The turn goes toward the louder ear and never exceeds its bound.
+        #[test]
+        fn the_turn_goes_toward_the_louder_ear_within_its_bound(iid in -200.0f64..200.0) {
+            let c = DockConfig::default();
+            let w = c.turn_rad_s(iid);
+            prop_assert!(w.abs() <= c.max_turn_deg_s.to_radians() + 1e-12);
+            prop_assert_eq!(w.signum() * iid.signum() >= 0.0, true);
+            if iid.abs() > 1e-9 {
+                prop_assert_eq!(w.signum(), iid.signum());
+            }
+        }
+
+        /// Whatever the cues, the loop's command is inside its bounds.
+        #[test]
+        fn every_proposal_is_within_the_bounds(d in -1.0f64..10.0, iid in -100.0f64..100.0, silent in any::<bool>(), v in 0.0f64..3.0) {
+            let mut dock = Dock::default();
+            let mut rng = SeedTree::new(1).rng();
+            let cues = EchoCues { onset_distance_m: d, iid_db: iid, silent: f64::from(u8::from(silent)), ..EchoCues::default() };
+            let executed = Some(MotorCommand::new(v, 0.0));
+            let mut ctx = BehaviorContext::new(3, 0.02, LoopStatus::Active, executed, &mut rng);
+            let command = dock.propose(&cues, &mut ctx);
+            prop_assert!(Behavior::<EchoCues>::bounds(&dock).contains(&command), "{command:?}");
+        }
+    }
+
+    #[test]
+    fn below_the_reliable_range_it_dead_reckons_and_docks_at_hover_speed() {
+        let mut dock = Dock::default();
+        let mut rng = SeedTree::new(1).rng();
+        let far = EchoCues {
+            onset_distance_m: 0.6,
+            ..EchoCues::default()
+        };
+        let mut ctx = BehaviorContext::new(0, 0.02, LoopStatus::Active, None, &mut rng);
+        let first = dock.propose(&far, &mut ctx);
+        assert!(ctx.ending().is_none());
+        // Inside 0.5 m the onset reads 0.46 m whatever the range: the loop keeps its own count.
+        let masked = EchoCues {
+            onset_distance_m: 0.46,
+            ..EchoCues::default()
+        };
+        let mut executed = first;
+        let mut ended = None;
+        for step in 1..400 {
+            let mut ctx = BehaviorContext::new(step, 0.02, LoopStatus::Active, Some(executed), &mut rng);
+            executed = dock.propose(&masked, &mut ctx);
+            if let Some(e) = ctx.ending() {
+                ended = Some((step, e, executed));
+                break;
+            }
+        }
+        let (step, ending, command) = ended.expect("the loop ends");
+        assert_eq!(ending, brooks::LoopEnding::Succeeded);
+        assert!(command.linear_m_s <= 0.3 + 1e-12);
+        // 0.52 m flown at ≤ 1.5 m/s and ≥ 0.3 m/s takes between 18 and 90 steps of 20 ms.
+        assert!((18..=90).contains(&step), "{step}");
+    }
+
+    #[test]
+    fn bad_laws_are_refused() {
+        let bad = DockConfig {
+            hover_speed_m_s: 2.0,
+            ..DockConfig::default()
+        };
+        assert!(Dock::new(bad).unwrap_err().contains("hover speed"));
+        let nan = DockConfig {
+            dock_range_m: f64::NAN,
+            ..DockConfig::default()
+        };
+        assert!(Dock::new(nan).is_err());
+    }
+}

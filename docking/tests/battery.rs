@@ -1,0 +1,104 @@
+//! The docking task through the public API: batteries are labelled with the task's outcomes
+//! and reproducible, and bad input is refused naming the file, the key and the reason.
+
+use brooks_bat::{BankSpec, PolicySource};
+use brooks_docking::labeller::LABELS;
+use brooks_docking::{experiments, NectarBat};
+
+fn fly(name: &str, arbiter: &str, episodes: u64) -> brooks_docking::assembly::DockingReport {
+    let nectar = NectarBat::new().unwrap();
+    let spec = experiments::embedded(name).unwrap();
+    let bank = BankSpec::Procedural.open(&nectar.catalog.classes, 1).unwrap();
+    let choice = nectar.choose(arbiter, None).unwrap();
+    let config = nectar.battery_config(&spec, episodes, 3);
+    nectar.battery(&spec, bank, &choice, &config).unwrap()
+}
+
+#[test]
+fn meadow_batteries_dock_and_repeat_bit_for_bit() {
+    let a = fly("meadow", "subsumption", 8);
+    let b = fly("meadow", "subsumption", 8);
+    assert_eq!(a.episodes.len(), 8);
+    for (x, y) in a.episodes.iter().zip(&b.episodes) {
+        assert_eq!(
+            (x.steps, &x.selections, &x.outcome),
+            (y.steps, &y.selections, &y.outcome)
+        );
+        assert!(LABELS.contains(&x.outcome.label.as_str()));
+    }
+    let docked: Vec<_> = a.episodes.iter().filter(|e| e.outcome.label == "docked").collect();
+    assert!(
+        !docked.is_empty(),
+        "{:?}",
+        a.episodes.iter().map(|e| &e.outcome.label).collect::<Vec<_>>()
+    );
+    for e in docked {
+        // Docked: from inside the cone, at hover speed.
+        assert!(e.outcome.contact_aspect_deg.is_some_and(|a| a.abs() <= 45.0));
+        assert!(e.outcome.contact_speed_m_s.is_some_and(|v| v <= 0.301));
+    }
+}
+
+#[test]
+fn every_arena_flies_with_every_arbiter() {
+    for name in ["meadow", "hedge", "two-flowers"] {
+        for arbiter in ["utility", "subsumption", "fixed:dock", "random"] {
+            let r = fly(name, arbiter, 2);
+            assert_eq!(r.episodes.len(), 2, "{name} {arbiter}");
+        }
+    }
+}
+
+fn edited(replace: &str, with: &str) -> Result<(), String> {
+    let nectar = NectarBat::new().map_err(|e| e.to_string())?;
+    let text = experiments::EMBEDDED[0].1.replace(replace, with);
+    assert_ne!(text, experiments::EMBEDDED[0].1, "the edit applies");
+    let spec = brooks_bat::experiments::parse(&text, "meadow-edited.toml").map_err(|e| e.to_string())?;
+    nectar.check(&spec).map_err(|e| e.to_string())?;
+    nectar.world_of(&spec).map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+#[test]
+fn bad_input_names_the_file_the_key_and_the_reason() {
+    let err = edited("params = { cone_deg = 45.0", "params = { cone_deg = -5.0").unwrap_err();
+    assert!(
+        err.contains("meadow-edited.toml") && err.contains("protocol.params.cone_deg") && err.contains("(0, 180]"),
+        "{err}"
+    );
+    let err = edited(", orientation_deg = -90.0", "").unwrap_err();
+    assert!(
+        err.contains("meadow-edited.toml") && err.contains("orientation_deg") && err.contains("flower"),
+        "{err}"
+    );
+    let err = edited(
+        "class = \"plant\"\nat = [-1.9, 1.4]",
+        "class = \"lily\"\nat = [-1.9, 1.4]",
+    )
+    .unwrap_err();
+    assert!(
+        err.contains("meadow-edited.toml") && err.contains("unknown object class `lily`"),
+        "{err}"
+    );
+    let err = edited("cues = \"spectral\"", "cues = \"echo\"").unwrap_err();
+    assert!(err.contains("agent.cues"), "{err}");
+}
+
+#[test]
+fn a_policy_for_two_loops_is_refused_by_a_three_loop_bat() {
+    let nectar = NectarBat::new().unwrap();
+    let spec = experiments::embedded("meadow").unwrap();
+    let sen = nectar.choose("sen", Some(&PolicySource::Default)).unwrap();
+    let bank = BankSpec::Procedural.open(&nectar.catalog.classes, 1).unwrap();
+    let config = nectar.battery_config(&spec, 1, 1);
+    let err = nectar.battery(&spec, bank, &sen, &config).unwrap_err().to_string();
+    assert!(
+        err.contains("docking/specs/meadow.toml")
+            && err.contains("agent.loops")
+            && err.contains("[\"avoid\", \"approach\"]")
+            && err.contains("\"dock\""),
+        "{err}"
+    );
+    let err = nectar.choose("sen", None).unwrap_err().to_string();
+    assert!(err.contains("policy file"), "{err}");
+}
