@@ -38,13 +38,23 @@ pub struct CompareArgs {
     /// Print one JSON object as the last line of stdout.
     #[arg(long)]
     json: bool,
+    /// Docking experiments: draw each arbiter's first episodes (paths coloured by the loop
+    /// that drove, speed against range to the flower, the outcome rates) into this folder.
+    #[arg(long)]
+    figures: Option<PathBuf>,
 }
+
+/// Episodes of each arbiter drawn by `--figures`.
+const DRAWN_EPISODES: u64 = 12;
 
 pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     let spec = experiments::load(&args.spec)?;
     // The nectar bat (`brooks-docking`) flies the experiments that name its cues.
     if spec.agent.cues == brooks_docking::assembly::CUES {
         return docking(args, &spec);
+    }
+    if args.figures.is_some() {
+        return Err("--figures draws docking comparisons (experiments with `cues = \"spectral\"`)".into());
     }
     let bat = Bat::reference()?;
     let bank = args.bank.open(&bat.catalog.classes, args.bank_seed)?;
@@ -117,7 +127,7 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
 }
 
 /// The arbiters compared on a docking experiment when `--arbiters` is left at its default.
-const DOCKING_DEFAULT: [&str; 3] = ["utility", "subsumption", "random"];
+const DOCKING_DEFAULT: [&str; 4] = ["utility", "subsumption", "sen", "random"];
 
 /// `brooks compare` on a docking experiment: the docking labels, and how often each other
 /// arbiter would have chosen otherwise on the steps each one flew.
@@ -144,7 +154,10 @@ fn docking(args: &CompareArgs, spec: &brooks_worlds::experiment::ExperimentSpec)
                 .map_err(Box::new)
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let config = nectar.battery_config(spec, args.episodes.unwrap_or(spec.run.episodes), args.seed);
+    let mut config = nectar.battery_config(spec, args.episodes.unwrap_or(spec.run.episodes), args.seed);
+    if args.figures.is_some() {
+        config.trace = brooks::battery::TraceMode::First(DRAWN_EPISODES);
+    }
     let mut table = String::new();
     let _ = writeln!(
         table,
@@ -192,6 +205,9 @@ fn docking(args: &CompareArgs, spec: &brooks_worlds::experiment::ExperimentSpec)
             differ.push(format!("{:.1}", 100.0 * share));
             differ_json.insert(other.name().to_string(), json!(share));
         }
+        if let Some(dir) = &args.figures {
+            docking_figures(dir, spec, &nectar, choice.name(), &report)?;
+        }
         let _ = writeln!(
             table,
             "| {} | {} | {} | {} | {:.1} |",
@@ -224,5 +240,105 @@ fn docking(args: &CompareArgs, spec: &brooks_worlds::experiment::ExperimentSpec)
             json!({ "experiment": spec.name, "episodes": config.episodes, "arbiters": all })
         );
     }
+    Ok(())
+}
+
+/// The figures of one arbiter's docking battery in `dir`: `<arbiter>-paths`, `<arbiter>-speed`
+/// and `<arbiter>-outcomes` (PNG and SVG), from the traces of its first episodes.
+fn docking_figures(
+    dir: &std::path::Path,
+    spec: &brooks_worlds::experiment::ExperimentSpec,
+    nectar: &brooks_docking::NectarBat,
+    arbiter: &str,
+    report: &brooks_docking::assembly::DockingReport,
+) -> Result<(), Box<dyn Error>> {
+    use crate::figures::{self, OutcomeBars, Scatter, Trajectories};
+    use brooks_docking::labeller::LABELS;
+    let world = nectar.world_of(spec)?;
+    let flower = nectar.flower_class();
+    let mut plants = Vec::new();
+    let mut flowers = Vec::new();
+    for o in &world.arena.objects {
+        if Some(o.class) == flower {
+            flowers.push((o.position.x, o.position.y, o.orientation_deg));
+        } else {
+            plants.push((o.position.x, o.position.y));
+        }
+    }
+    let facing = world.task.target.as_ref().and_then(|t| t.orientation_deg);
+    let mut paths: Vec<Vec<(f64, f64, Option<usize>)>> = Vec::new();
+    let mut speed = Vec::new();
+    let mut episode = None;
+    let mut targets = Vec::new();
+    for line in String::from_utf8_lossy(&report.traces).lines() {
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else {
+            continue;
+        };
+        if v["type"] != "step" {
+            continue;
+        }
+        let e = v["episode"].as_u64();
+        if e != episode {
+            episode = e;
+            paths.push(Vec::new());
+            if let (Some(x), Some(y)) = (v["info"]["target_x_m"].as_f64(), v["info"]["target_y_m"].as_f64()) {
+                targets.push((x, y, facing));
+            }
+        }
+        let (Some(x), Some(y)) = (v["info"]["pose"]["x_m"].as_f64(), v["info"]["pose"]["y_m"].as_f64()) else {
+            continue;
+        };
+        let driver = v["decision"]["choice"]["select"]
+            .as_u64()
+            .and_then(|i| usize::try_from(i).ok());
+        if let Some(path) = paths.last_mut() {
+            path.push((x, y, driver));
+        }
+        // The range to the nearest flower (the placed one, or the arena's), m.
+        let here = targets.last().into_iter().chain(&flowers);
+        let range = here
+            .map(|f| ((f.0 - x).powi(2) + (f.1 - y).powi(2)).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        if let Some(v) = v["command"]["linear_m_s"].as_f64().filter(|_| range < 3.0) {
+            speed.push((range, v, driver));
+        }
+    }
+    flowers.extend(targets);
+    let loops = report.loops.clone();
+    let stem = |what: &str| dir.join(format!("{}-{arbiter}-{what}", spec.name).replace(':', "_"));
+    figures::trajectories(
+        &stem("paths"),
+        &Trajectories {
+            title: format!("{}, {arbiter}: the first {} episodes", spec.name, paths.len()),
+            loops: loops.clone(),
+            paths,
+            plants,
+            flowers,
+        },
+    )?;
+    figures::scatter(
+        &stem("speed"),
+        &Scatter {
+            title: format!("{}, {arbiter}: speed against range to the flower", spec.name),
+            x_desc: "range to the nearest flower (m)".into(),
+            y_desc: "commanded speed (m/s)".into(),
+            loops,
+            points: speed,
+        },
+    )?;
+    let labels: Vec<String> = LABELS.map(String::from).into();
+    figures::outcome_bars(
+        &stem("outcomes"),
+        &OutcomeBars {
+            title: format!(
+                "{}, {arbiter}: outcomes of {} episodes",
+                spec.name,
+                report.episodes.len()
+            ),
+            categories: labels.clone(),
+            ours: report.label_rates(&labels).into_iter().map(|(_, r)| r).collect(),
+            paper: Vec::new(),
+        },
+    )?;
     Ok(())
 }

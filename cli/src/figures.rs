@@ -1282,3 +1282,222 @@ impl Figure for CurveFigure {
         Ok(())
     }
 }
+
+// ----------------------------------------------------------------------------------------
+// Paths in the plane and scatters, coloured by the loop that drove (the docking task's).
+
+/// The colour of loop `index` where every loop has one (paths and scatters).
+fn loop_colour(index: Option<usize>) -> RGBColor {
+    const COLOURS: [RGBColor; 6] = [
+        RGBColor(214, 39, 40),
+        BROOKS,
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        PAPER,
+        RGBColor(23, 190, 207),
+    ];
+    index.map_or(GREY, |i| COLOURS[i % COLOURS.len()])
+}
+
+/// Episodes' paths in the plane (m), each step's segment coloured by the loop that drove it,
+/// over the plants and flowers of the arena.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trajectories {
+    pub title: String,
+    pub loops: Vec<String>,
+    /// Per episode, per step: (x m, y m, the loop that drove).
+    pub paths: Vec<Vec<(f64, f64, Option<usize>)>>,
+    pub plants: Vec<(f64, f64)>,
+    /// (x m, y m, where the opening faces in degrees, if oriented).
+    pub flowers: Vec<(f64, f64, Option<f64>)>,
+}
+
+/// Points coloured by the loop that drove, e.g. speed against range.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Scatter {
+    pub title: String,
+    pub x_desc: String,
+    pub y_desc: String,
+    pub loops: Vec<String>,
+    pub points: Vec<(f64, f64, Option<usize>)>,
+}
+
+/// Writes the paths to `<stem>.png` and `<stem>.svg`, on equal axes.
+pub fn trajectories(stem: &Path, t: &Trajectories) -> Result<Vec<PathBuf>, FigureError> {
+    let xs = t
+        .paths
+        .iter()
+        .flatten()
+        .map(|p| p.0)
+        .chain(t.plants.iter().map(|p| p.0));
+    let ys = t
+        .paths
+        .iter()
+        .flatten()
+        .map(|p| p.1)
+        .chain(t.plants.iter().map(|p| p.1));
+    let xs = xs.chain(t.flowers.iter().map(|f| f.0));
+    let ys = ys.chain(t.flowers.iter().map(|f| f.1));
+    let (x, y) = (bounds(xs).unwrap_or((-1.0, 1.0)), bounds(ys).unwrap_or((-1.0, 1.0)));
+    // Equal scales: the longer side decides, the other is centred.
+    let half = 0.5 * (x.1 - x.0).max(y.1 - y.0).max(1.0) + 0.3;
+    let (cx, cy) = (0.5 * (x.0 + x.1), 0.5 * (y.0 + y.1));
+    render(
+        stem,
+        (800, 860),
+        &PathsFigure {
+            data: t.clone(),
+            x: (cx - half, cx + half),
+            y: (cy - half, cy + half),
+        },
+    )
+}
+
+/// Writes the scatter to `<stem>.png` and `<stem>.svg`.
+pub fn scatter(stem: &Path, s: &Scatter) -> Result<Vec<PathBuf>, FigureError> {
+    let finite: Vec<_> = s
+        .points
+        .iter()
+        .filter(|p| plottable(p.0) && plottable(p.1))
+        .copied()
+        .collect();
+    let x = padded(usable_bounds(finite.iter().map(|p| p.0)), 0.03, 0.03);
+    let y = padded(usable_bounds(finite.iter().map(|p| p.1)), 0.03, 0.08);
+    render(
+        stem,
+        FIGURE_SIZE,
+        &ScatterFigure {
+            data: Scatter {
+                points: finite,
+                ..s.clone()
+            },
+            x,
+            y,
+        },
+    )
+}
+
+fn usable_bounds(values: impl IntoIterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = bounds(values).unwrap_or((0.0, 1.0));
+    usable(lo.min(0.0), hi)
+}
+
+/// The loops' legend entries.
+fn loop_entries(loops: &[String]) -> Vec<(Swatch, &str)> {
+    loops
+        .iter()
+        .enumerate()
+        .map(|(i, name)| (Swatch::Line(loop_colour(Some(i))), name.as_str()))
+        .collect()
+}
+
+type Plane<'a, DB> =
+    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>;
+
+/// A chart of `plot` over `x` × `y` with the mesh the paths and scatters share: grid lines,
+/// ticks to the span's precision, and the axes' names.
+fn meshed_chart<'a, DB: DrawingBackend>(
+    plot: &'a Area<DB>,
+    x: (f64, f64),
+    y: (f64, f64),
+    (x_desc, y_desc): (&str, &str),
+) -> Result<Plane<'a, DB>, DrawError<DB>> {
+    let mut chart = ChartBuilder::on(plot)
+        .margin(15)
+        .x_label_area_size(55)
+        .y_label_area_size(75)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+    let (xs, ys) = (x.1 - x.0, y.1 - y.0);
+    let fx = move |v: &f64| tick_label(*v, xs);
+    let fy = move |v: &f64| tick_label(*v, ys);
+    chart
+        .configure_mesh()
+        .bold_line_style(GRID)
+        .light_line_style(WHITE)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style(font(16.0))
+        .axis_desc_style(font(18.0))
+        .draw()?;
+    Ok(chart)
+}
+
+struct PathsFigure {
+    data: Trajectories,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Figure for PathsFigure {
+    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> Drawn<DB> {
+        let body = titled(root, &self.data.title)?;
+        let (legend_row, plot) = body.split_vertically(34);
+        let mut entries = loop_entries(&self.data.loops);
+        entries.push((Swatch::Marker(RGBColor(60, 120, 60)), "plant"));
+        entries.push((Swatch::Marker(RGBColor(227, 119, 194)), "flower"));
+        legend(&legend_row, &entries)?;
+        let mut chart = meshed_chart(&plot, self.x, self.y, ("x (m)", "y (m)"))?;
+        chart.draw_series(
+            self.data
+                .plants
+                .iter()
+                .map(|&(x, y)| Circle::new((x, y), 5, RGBColor(60, 120, 60).filled())),
+        )?;
+        for path in &self.data.paths {
+            for pair in path.windows(2) {
+                let (a, b) = (pair[0], pair[1]);
+                if [a.0, a.1, b.0, b.1].iter().all(|v| plottable(*v)) {
+                    chart.draw_series(std::iter::once(PathElement::new(
+                        vec![(a.0, a.1), (b.0, b.1)],
+                        loop_colour(b.2).stroke_width(2),
+                    )))?;
+                }
+            }
+        }
+        let flower = RGBColor(227, 119, 194);
+        for &(x, y, facing) in &self.data.flowers {
+            chart.draw_series(std::iter::once(Circle::new((x, y), 7, flower.filled())))?;
+            if let Some(deg) = facing.filter(|d| plottable(*d)) {
+                let (dx, dy) = (0.35 * deg.to_radians().cos(), 0.35 * deg.to_radians().sin());
+                chart.draw_series(std::iter::once(PathElement::new(
+                    vec![(x, y), (x + dx, y + dy)],
+                    flower.stroke_width(3),
+                )))?;
+            }
+        }
+        if self.data.paths.iter().all(Vec::is_empty) {
+            let range = chart.plotting_area().get_pixel_range();
+            no_data(root, range)?;
+        }
+        Ok(())
+    }
+}
+
+struct ScatterFigure {
+    data: Scatter,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Figure for ScatterFigure {
+    fn draw<DB: DrawingBackend>(&self, root: &Area<DB>) -> Drawn<DB> {
+        let body = titled(root, &self.data.title)?;
+        let (legend_row, plot) = body.split_vertically(34);
+        legend(&legend_row, &loop_entries(&self.data.loops))?;
+        let descs = (self.data.x_desc.as_str(), self.data.y_desc.as_str());
+        let mut chart = meshed_chart(&plot, self.x, self.y, descs)?;
+        chart.draw_series(
+            self.data
+                .points
+                .iter()
+                .map(|&(x, y, l)| Circle::new((x, y), 2, loop_colour(l).filled())),
+        )?;
+        if self.data.points.is_empty() {
+            let range = chart.plotting_area().get_pixel_range();
+            no_data(root, range)?;
+        }
+        Ok(())
+    }
+}

@@ -2,11 +2,13 @@
 //! training (docs/reference-model.md §6) on the EchoVR training environment, with checkpoints,
 //! metrics and the final policy file in DIR.
 
+use brooks::Features;
 use brooks_bat::training::{CurriculumEnv, Schedule};
 use brooks_bat::{BankSpec, Bat};
+use brooks_docking::training::DockingCurriculumEnv;
 use brooks_sen::network::{Net, Weights};
 use brooks_sen::policy::{self, PolicyMeta};
-use brooks_sen::train::{Evaluation, Observer, Trainer};
+use brooks_sen::train::{Curriculum, Evaluation, Observer, Trainer};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeMap;
 use std::error::Error;
@@ -69,12 +71,41 @@ impl Observer for Progress {
 
 pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
     let schedule = Schedule::load(&args.spec)?;
-    let spec = schedule.spec.clone();
+    // The nectar bat (`brooks-docking`) trains on the schedules whose phases name its cues.
+    let docking = schedule
+        .phases
+        .first()
+        .is_some_and(|p| p.agent.cues == brooks_docking::assembly::CUES);
+    if docking {
+        let nectar = brooks_docking::NectarBat::new()?;
+        let bank = args.bank.open(&nectar.catalog.classes, args.bank_seed)?;
+        let env = DockingCurriculumEnv::new(&nectar, &schedule.phases, bank.clone())?;
+        let eval_env = DockingCurriculumEnv::new(&nectar, &schedule.phases, bank)?;
+        let observation = brooks_docking::training::observation(nectar.blank_percept().spectrum.power.len());
+        return train(args, schedule, env, eval_env, observation);
+    }
     let bat = Bat::reference()?;
     let bank = args.bank.open(&bat.catalog.classes, args.bank_seed)?;
     bank.warm()?;
     let env = CurriculumEnv::new(&bat, &schedule.phases, bank.clone())?;
     let eval_env = CurriculumEnv::new(&bat, &schedule.phases, bank)?;
+    train(args, schedule, env, eval_env, brooks_bat::policy::observation())
+}
+
+/// Train on `env` (evaluating on `eval_env`) as `schedule` says, and write the policy file
+/// with `observation` as its description of the features.
+fn train<E>(
+    args: &TrainArgs,
+    schedule: Schedule,
+    env: E,
+    eval_env: E,
+    observation: serde_json::Value,
+) -> Result<(), Box<dyn Error>>
+where
+    E: Curriculum + Send,
+    E::Observation: Features,
+{
+    let spec = schedule.spec.clone();
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let checkpoints = args.out.join("checkpoint");
     let initial = Weights::initial(&spec.architecture, brooks::SeedTree::new(args.seed).child("sen"));
@@ -134,7 +165,7 @@ pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
     let meta = PolicyMeta {
         architecture: spec.architecture.clone(),
         actions: schedule.actions(),
-        observation: brooks_bat::policy::observation(),
+        observation,
         training_spec: schedule.text,
         seed: args.seed,
         iterations: trainer.iteration(),

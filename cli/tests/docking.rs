@@ -9,6 +9,20 @@ fn brooks(args: &[&str]) -> Output {
     common::brooks().args(args).output().expect("the brooks binary runs")
 }
 
+/// `brooks compare SPEC --episodes N --arbiters ARBITERS` and `extra`.
+fn compare(spec: &std::path::Path, episodes: &str, arbiters: &str, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "compare",
+        spec.to_str().unwrap(),
+        "--episodes",
+        episodes,
+        "--arbiters",
+        arbiters,
+    ];
+    args.extend_from_slice(extra);
+    brooks(&args)
+}
+
 fn root() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
@@ -45,15 +59,7 @@ fn echo_synth_writes_the_flower_like_any_class_and_its_opening_matters() {
 #[test]
 fn compare_flies_the_docking_arbiters_on_the_same_episodes() {
     let spec = root().join("docking/specs/two-flowers.toml");
-    let o = brooks(&[
-        "compare",
-        spec.to_str().unwrap(),
-        "--episodes",
-        "4",
-        "--arbiters",
-        "utility,subsumption",
-        "--json",
-    ]);
+    let o = compare(&spec, "4", "utility,subsumption", &["--json"]);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
@@ -70,14 +76,74 @@ fn compare_flies_the_docking_arbiters_on_the_same_episodes() {
     let differ = utility["decisions_differ"]["subsumption"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&differ));
     assert!(utility["steps"].as_u64().unwrap() > 0);
-    let o = brooks(&[
-        "compare",
-        spec.to_str().unwrap(),
-        "--episodes",
-        "1",
-        "--arbiters",
-        "rule",
-    ]);
+    let o = compare(&spec, "1", "rule", &[]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown arbiter `rule`"));
+}
+
+#[test]
+fn compare_draws_the_docking_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = root().join("docking/specs/meadow.toml");
+    let figures = dir.path().join("figures");
+    let o = compare(&spec, "3", "subsumption", &["--figures", figures.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for what in ["paths", "speed", "outcomes"] {
+        for ext in ["png", "svg"] {
+            let file = figures.join(format!("meadow-subsumption-{what}.{ext}"));
+            assert!(
+                std::fs::metadata(&file).map(|m| m.len() > 1000).unwrap_or(false),
+                "{}",
+                file.display()
+            );
+        }
+    }
+    let foraging = root().join("specs/experiments/box-maze.toml");
+    let o = brooks(&[
+        "compare",
+        foraging.to_str().unwrap(),
+        "--figures",
+        figures.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--figures draws docking comparisons"));
+}
+
+/// `brooks train` on a docking schedule trains the three-loop SEN with the trainer of the
+/// foraging one, and `brooks compare` flies the policy it writes; the committed policy flies too.
+#[test]
+fn train_writes_a_three_loop_policy_that_compare_flies() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let schedule = root().join("docking/specs/dock-train.toml");
+    let o = brooks(&[
+        "train",
+        schedule.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--iterations",
+        "5200",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let spec = root().join("docking/specs/two-flowers.toml");
+    for policy in [
+        out.join("policy.safetensors"),
+        root().join("models/sen-docking.safetensors"),
+    ] {
+        let o = compare(&spec, "2", "sen", &["--policy", policy.to_str().unwrap()]);
+        assert!(
+            o.status.success(),
+            "{}: {}",
+            policy.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(String::from_utf8_lossy(&o.stdout).contains("| sen |"));
+    }
+    // The foraging bat's two-loop policy is refused by the three-loop bat, naming both.
+    let foraging = root().join("models/sen-default.safetensors");
+    let o = compare(&spec, "1", "sen", &["--policy", foraging.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("agent.loops") && err.contains("\"dock\""), "{err}");
 }

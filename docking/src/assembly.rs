@@ -1,13 +1,14 @@
 //! The nectar bat, assembled from Brooks' public parts the way `brooks-bat` assembles the
 //! foraging one: its ear (cochlea and spectral stage), its cues, its loops (`avoid` and
-//! `approach` of the foraging bat, and `dock`) and its arbiters by name, EchoVR with the
+//! `approach` of the foraging bat, `search` and `dock`) and its arbiters by name, EchoVR with the
 //! flower registered beside the reference classes, and the framework's battery runner.
 
-use crate::cues::{DockingCueExtractor, DockingCues, FlowerTemplates};
+use crate::cues::{DockingCueExtractor, DockingCues, FlowerTemplates, FLOWER_LIKE};
 use crate::dock::{Dock, DockConfig};
 use crate::ear::{DockingEar, DockingPercept};
 use crate::flower::{self, FlowerModel, FLOWER};
 use crate::labeller::{DockingLabeller, DockingOutcome, DockingRules};
+use crate::search::Search;
 use crate::shadow::{Disagreements, Shadowed};
 use crate::DockingError;
 use brooks::battery::{run_battery, BatteryConfig, BatteryReport};
@@ -16,6 +17,7 @@ use brooks::{Agent, Arbiter, ArbiterInput, AssemblyError, Behavior, BoxedBehavio
 use brooks_arbiters::{Fixed, Layer, Priority, RandomChoice, Utility};
 use brooks_bat::{Policy, PolicySource};
 use brooks_behaviors::{Approach, Avoid};
+use brooks_sen::Sen;
 use brooks_worlds::classes::ClassRegistry;
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoVr;
@@ -35,8 +37,14 @@ pub type DockingArbiter = Box<dyn Arbiter<DockingPercept, DockingCues> + Send>;
 pub type DockingAgent = Agent<DockingEar, DockingCueExtractor, DockingArbiter>;
 /// Its loops by name.
 pub type LoopRegistry = Registry<DockingLoop, ()>;
-/// Its arbiters by name; a learned one gets its policy.
-pub type ArbiterRegistry = Registry<dyn Arbiter<DockingPercept, DockingCues> + Send, Option<Arc<Policy>>>;
+/// Its arbiters by name; a learned one gets its network.
+pub type ArbiterRegistry = Registry<dyn Arbiter<DockingPercept, DockingCues> + Send, Option<Arc<Sen>>>;
+
+/// The committed three-loop SEN (`models/sen-docking.safetensors`, trained by
+/// `brooks train docking/specs/dock-train.toml`), embedded so that `sen` flies from anywhere.
+pub const DEFAULT_POLICY_BYTES: &[u8] = include_bytes!("../../models/sen-docking.safetensors");
+/// How the embedded policy is named in errors and tables.
+pub const DEFAULT_POLICY: &str = "builtin:sen-docking";
 /// A docking battery's results.
 pub type DockingReport = BatteryReport<DockingOutcome>;
 
@@ -44,31 +52,23 @@ type Input<'a> = ArbiterInput<'a, DockingPercept, DockingCues>;
 
 /// The names the arbiters route by.
 const AVOID: &str = "avoid";
-const SEARCH: &str = "approach";
+const SEARCH: &str = "search";
 const DOCK: &str = "dock";
 
-/// A flower-like echo scores at least this (subsumption's layer, the labeller's default).
-pub const FLOWER_LIKE: f64 = 0.9;
-
-/// Whether the loop that drove at the previous step is `name`.
-fn drove(i: &Input<'_>, name: &str) -> bool {
-    i.previous.and_then(|p| i.loop_names.get(p)).is_some_and(|n| n == name)
-}
-
-/// Whether the bat is docking: the echo is flower-like, or the dock loop drove and the
-/// flower is still close (within 0.5 m the emission leak hides the flower's spectrum).
+/// Whether the bat is docking: the echo is flower-like, or the flower heard last is within
+/// 0.6 m (within 0.5 m the emission leak hides the flower's spectrum and its onset).
 fn docking(i: &Input<'_>) -> bool {
-    i.cues.flower_score >= FLOWER_LIKE || (drove(i, DOCK) && i.cues.echo.onset_distance_m <= 0.6)
+    i.cues.flower_score >= FLOWER_LIKE || i.cues.flower_range_m <= 0.6
 }
 
 /// Brooks' subsumption for the nectar bat: avoid above dock above search. Avoid takes the body
-/// for a near echo that is not the flower being docked at; dock for a flower-like echo (and
+/// for an echo within 1 m that is not the flower being docked at; dock for a flower-like echo (and
 /// keeps it through the last half metre); else the bat searches.
 pub fn subsumption() -> Priority<DockingPercept, DockingCues> {
     Priority::new(
         vec![
             Layer::new("obstacle-near", AVOID, |i: &Input<'_>| {
-                i.cues.echo.onset_distance_m <= 0.8 && !docking(i)
+                i.cues.echo.onset_distance_m <= 1.0 && !docking(i)
             }),
             Layer::new("flower-echo", DOCK, docking),
         ],
@@ -76,25 +76,26 @@ pub fn subsumption() -> Priority<DockingPercept, DockingCues> {
     )
 }
 
+/// The flower score read as evidence: 0 at 0.85 and below (most foliage scores below), 1 at 1.
+fn flower_evidence(i: &Input<'_>) -> f64 {
+    ((i.cues.flower_score - 0.85) / 0.15).clamp(0.0, 1.0)
+}
+
 /// The utility arbiter for the nectar bat: graded scores, hysteresis 0.15.
-/// - avoid: the nearer a non-flower echo (full at 0.4 m, none beyond 1 m), the more;
-/// - dock: as flower-like as the echo is, the more so the nearer; it keeps 0.9 through the
-///   last half metre once it drives;
-/// - search (approach): a constant 0.4, the default when nothing else is wanted.
+/// - avoid: the nearer a non-flower echo (full at 0.8 m, none beyond 1.5 m), the more;
+/// - dock: the more flower-like the echo (0 at a score of 0.85, 1 at 1), the more so the
+///   nearer; it keeps 0.9 while the flower heard last is within 0.6 m (the last half metre);
+/// - search: a constant 0.4, the default when nothing else is wanted.
 pub fn utility() -> Result<Utility<DockingPercept, DockingCues>, String> {
     Ok(Utility::new(0.15)?
         .score(AVOID, |i: &Input<'_>| {
-            let near = ((1.2 - i.cues.echo.onset_distance_m) / 0.6).clamp(0.0, 1.0);
-            near * (1.0 - i.cues.flower_score)
+            let near = ((1.5 - i.cues.echo.onset_distance_m) / 0.7).clamp(0.0, 1.0);
+            near * (1.0 - flower_evidence(i))
         })
         .score(DOCK, |i: &Input<'_>| {
             let near = ((3.0 - i.cues.echo.onset_distance_m) / 2.0).clamp(0.5, 1.0);
-            let held = if drove(i, DOCK) && i.cues.echo.onset_distance_m <= 0.6 {
-                0.9
-            } else {
-                0.0
-            };
-            (i.cues.flower_score * near).max(held)
+            let held = if i.cues.flower_range_m <= 0.6 { 0.9 } else { 0.0 };
+            (flower_evidence(i) * near).max(held)
         })
         .score(SEARCH, |_: &Input<'_>| 0.4))
 }
@@ -104,10 +105,10 @@ pub fn arbiters() -> ArbiterRegistry {
     let mut r = ArbiterRegistry::new("arbiter");
     let _ = r.register(
         "sen",
-        "the learned strategy-selection network of a policy file (--policy)",
-        |_, policy: &Option<Arc<Policy>>| {
-            let policy = policy.as_ref().ok_or("needs a policy file (--policy)")?;
-            Ok(Box::new(policy.sen.clone()))
+        "the learned strategy-selection network (the committed one, or a policy file: --policy)",
+        |_, sen: &Option<Arc<Sen>>| {
+            let sen = sen.as_ref().ok_or("needs a policy")?;
+            Ok(Box::new(Sen::clone(sen)))
         },
     );
     let _ = r.register("subsumption", "avoid above dock above search", |_, _| {
@@ -128,6 +129,13 @@ pub fn arbiters() -> ArbiterRegistry {
     r
 }
 
+/// The committed three-loop SEN.
+pub fn default_sen() -> Result<Sen, DockingError> {
+    let (weights, meta, _) = brooks_sen::policy::from_bytes_checked(DEFAULT_POLICY_BYTES)
+        .map_err(|e| DockingError::Invalid(format!("{DEFAULT_POLICY}: {e}")))?;
+    Ok(Sen::from_policy(weights, &meta).named(DEFAULT_POLICY))
+}
+
 /// Register the flower in `classes` (with its default model).
 pub fn register_classes(classes: &mut ClassRegistry) -> Result<(), DockingError> {
     let class = flower::flower(FlowerModel::default()).map_err(DockingError::Invalid)?;
@@ -137,11 +145,11 @@ pub fn register_classes(classes: &mut ClassRegistry) -> Result<(), DockingError>
     Ok(())
 }
 
-/// An arbiter chosen by name, with the policy a learned one flies.
+/// An arbiter chosen by name, with the network a learned one flies.
 #[derive(Clone, Debug)]
 pub struct ArbiterChoice {
     name: String,
-    policy: Option<Arc<Policy>>,
+    policy: Option<Arc<Sen>>,
 }
 
 impl ArbiterChoice {
@@ -176,9 +184,16 @@ impl NectarBat {
             })
             .map_err(invalid)?;
         loops
-            .register(SEARCH, "the foraging bat's approach loop, as search (§4.2)", |_, _| {
+            .register("approach", "the foraging bat's approach loop (§4.2)", |_, _| {
                 Ok(Box::new(Approach))
             })
+            .map_err(invalid)?;
+        loops
+            .register(
+                SEARCH,
+                "circle until a flower-like echo is heard, then turn toward it",
+                |_, _| Ok(Box::new(Search::default())),
+            )
             .map_err(invalid)?;
         loops
             .register(DOCK, "home on the flower, slow down, hover in", |_, _| {
@@ -193,16 +208,13 @@ impl NectarBat {
         })
     }
 
-    /// `name` from the registry; a policy flies `sen`. Built once, so that an unknown name
+    /// `name` from the registry; `sen` flies the policy file given, else the committed
+    /// one ([`DEFAULT_POLICY`]). Built once, so that an unknown name
     /// fails before any run.
     pub fn choose(&self, name: &str, policy: Option<&PolicySource>) -> Result<ArbiterChoice, DockingError> {
         let policy = match (name, policy) {
-            ("sen", Some(source)) => Some(Arc::new(Policy::load(source)?)),
-            ("sen", None) => {
-                return Err(DockingError::Invalid(
-                    "the nectar bat has no committed policy: give `sen` a policy file (--policy)".into(),
-                ))
-            }
+            ("sen", Some(source)) => Some(Arc::new(Policy::load(source)?.sen)),
+            ("sen", None) => Some(Arc::new(default_sen()?)),
             _ => None,
         };
         let choice = ArbiterChoice {
@@ -258,12 +270,17 @@ impl NectarBat {
                 key: "agent.loops",
                 source,
             })?;
-        let cues = DockingCueExtractor::new(self.templates.clone());
+        let cues = self.cue_extractor();
         Agent::new(DockingEar::default(), cues, loops, arbiter, spec.run.dt_s()).map_err(|source| DockingError::Agent {
             origin: spec.origin.clone(),
             key: "agent.loops",
             source,
         })
+    }
+
+    /// A cue extractor with the templates learned once.
+    pub fn cue_extractor(&self) -> DockingCueExtractor {
+        DockingCueExtractor::new(self.templates.clone())
     }
 
     /// EchoVR for `spec`, synthesising only the samples the ear reads.

@@ -8,13 +8,26 @@
 //! compared with the two templates whose onsets lie nearest to its own, and the better match
 //! counts; a negative correlation scores 0, silence scores 0. A correlation does not change
 //! when the recording is scaled.
+//!
+//! **Over calls**: the flower's pattern is the same from call to call; the foliage's changes
+//! with every call, as the leaves' interference does with angle and repeat. The frame's
+//! `flower_score` is therefore the lowest of the last [`CALLS`] calls' scores: a plant must
+//! look like a flower three times running to pass for one (`flower_score_now` is this call's).
+//!
+//! **Range to the flower**: `flower_range_m` is the echo-onset distance of the last call that
+//! was flower-like ([`FLOWER_LIKE`]) and heard beyond [`RELIABLE_RANGE_M`], less the distance
+//! the body has flown since (the efference copy): inside half a metre the emission leak masks
+//! the onset (docs/reference-model.md, "near-range limit") and hides the flower's spectrum,
+//! so the bat docks on dead reckoning. It is infinite before a fix, once the body has flown
+//! [`FORGET_PAST_M`] past it, and when a call from beyond the mask contradicts it (the flower
+//! should be heard there, and this call's echo is not flower-like: the fix was foliage).
 
 use crate::ear::DockingPercept;
 use crate::flower::FLOWER;
 use crate::spectrum::{OnsetSpectrum, SpectralStage};
 use brooks::{CueContext, CueExtractor, CueFrame, CueKind};
 use brooks_behaviors::{EchoCueExtractor, EchoCues};
-use brooks_worlds::classes::{ClassId, ClassRegistry};
+use brooks_worlds::classes::ClassRegistry;
 use brooks_worlds::echo_bank::procedural::{ProceduralConfig, ProceduralSource};
 use brooks_worlds::echo_bank::CellId;
 use serde::{Deserialize, Serialize};
@@ -46,6 +59,15 @@ fn shape(power: &[f64], out: &mut Vec<f64>) -> bool {
     true
 }
 
+/// The calls over which the flower evidence is the lowest score.
+pub const CALLS: usize = 3;
+/// A call is flower-like at this score (over [`CALLS`] calls).
+pub const FLOWER_LIKE: f64 = 0.95;
+/// Onset distances beyond this are trusted as fixes, m.
+pub const RELIABLE_RANGE_M: f64 = 0.5;
+/// A fix is forgotten once the body has flown this far past it, m.
+pub const FORGET_PAST_M: f64 = 0.3;
+
 /// The flower's spectra as the bat has learned them: (onset sample, shape) per distance.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FlowerTemplates {
@@ -54,7 +76,8 @@ pub struct FlowerTemplates {
 
 impl FlowerTemplates {
     /// Learn the templates from the flower class of `classes`, as the embedded procedural bank
-    /// renders it (seed 1, the first repeat), through `stage`.
+    /// renders it (seed 1, the first repeat, straight ahead and square to its opening),
+    /// through `stage`.
     pub fn learn(classes: &ClassRegistry, stage: &mut SpectralStage) -> Result<Self, String> {
         let id = classes.resolve(FLOWER).map_err(|e| e.to_string())?;
         let class = classes.class(id);
@@ -63,7 +86,7 @@ impl FlowerTemplates {
         let mut templates = Vec::new();
         for &distance_m in &class.distances_m {
             let cell = CellId {
-                class: ClassId(id.0),
+                class: id,
                 distance_m,
                 azimuth_deg: 0,
                 aspect_deg: 0,
@@ -115,8 +138,13 @@ pub struct DockingCues {
     /// The foraging bat's cues, from the envelope.
     #[serde(flatten)]
     pub echo: EchoCues,
-    /// How flower-like the first echo's spectrum is, [0, 1].
+    /// How flower-like the first echo's spectrum was over the last [`CALLS`] calls (the
+    /// lowest of their scores), [0, 1].
     pub flower_score: f64,
+    /// How flower-like this call's first echo is, [0, 1].
+    pub flower_score_now: f64,
+    /// The range to the flower last heard, dead-reckoned since, m (infinite: none).
+    pub flower_range_m: f64,
     /// 1 when the spectral stage heard no echo past the emission leak.
     pub spectrum_silent: f64,
 }
@@ -136,6 +164,8 @@ impl CueFrame for DockingCues {
         "window_right",
         "silent",
         "flower_score",
+        "flower_score_now",
+        "flower_range_m",
         "spectrum_silent",
     ];
 
@@ -143,7 +173,9 @@ impl CueFrame for DockingCues {
         match index {
             0..=5 => self.echo.value(index),
             6 => self.flower_score,
-            7 => self.spectrum_silent,
+            7 => self.flower_score_now,
+            8 => self.flower_range_m,
+            9 => self.spectrum_silent,
             _ => f64::NAN,
         }
     }
@@ -152,7 +184,9 @@ impl CueFrame for DockingCues {
         match index {
             0..=5 => self.echo.set(index, value),
             6 => self.flower_score = value,
-            7 => self.spectrum_silent = value,
+            7 => self.flower_score_now = value,
+            8 => self.flower_range_m = value,
+            9 => self.spectrum_silent = value,
             _ => {}
         }
     }
@@ -160,7 +194,7 @@ impl CueFrame for DockingCues {
     fn kind(index: usize) -> CueKind {
         match index {
             0..=5 => EchoCues::kind(index),
-            7 => CueKind::Flag,
+            9 => CueKind::Flag,
             _ => CueKind::Continuous,
         }
     }
@@ -173,6 +207,12 @@ pub struct DockingCueExtractor {
     echo: EchoCueExtractor,
     templates: Arc<FlowerTemplates>,
     scratch: Vec<f64>,
+    /// The last calls' scores, a ring (0 before the episode's first calls).
+    recent: [f64; CALLS],
+    call: usize,
+    /// The last fix on the flower, m, and the distance flown since.
+    fix_m: Option<f64>,
+    flown_m: f64,
 }
 
 impl DockingCueExtractor {
@@ -181,6 +221,36 @@ impl DockingCueExtractor {
             echo: EchoCueExtractor::default(),
             templates,
             scratch: Vec::with_capacity(64),
+            recent: [0.0; CALLS],
+            call: 0,
+            fix_m: None,
+            flown_m: 0.0,
+        }
+    }
+}
+
+impl DockingCueExtractor {
+    /// Dead reckoning from the last fix (see the module's doc).
+    fn flower_range(&mut self, frame: &DockingCues, ctx: &CueContext<'_>) -> f64 {
+        if let Some(c) = ctx.executed {
+            if c.linear_m_s.is_finite() {
+                self.flown_m += c.linear_m_s.max(0.0) * ctx.dt_s;
+            }
+        }
+        let d = frame.echo.onset_distance_m;
+        if frame.flower_score >= FLOWER_LIKE && !frame.echo.is_silent() && d.is_finite() && d > RELIABLE_RANGE_M {
+            self.fix_m = Some(d);
+            self.flown_m = 0.0;
+        }
+        // A fix the bat should still hear past the leak's mask, but does not: it was foliage
+        // that looked like a flower for a few calls. Forget it.
+        let contradicted = |range: f64| range > RELIABLE_RANGE_M + 0.05 && frame.flower_score_now < FLOWER_LIKE - 0.1;
+        match self.fix_m {
+            Some(fix) if fix - self.flown_m > -FORGET_PAST_M && !contradicted(fix - self.flown_m) => fix - self.flown_m,
+            _ => {
+                self.fix_m = None;
+                f64::INFINITY
+            }
         }
     }
 }
@@ -190,11 +260,20 @@ impl CueExtractor<DockingPercept> for DockingCueExtractor {
 
     fn reset(&mut self, reference: Option<&DockingPercept>) {
         self.echo.reset(reference.map(|r| &r.envelope));
+        self.recent = [0.0; CALLS];
+        self.call = 0;
+        self.fix_m = None;
+        self.flown_m = 0.0;
     }
 
     fn extract(&mut self, percept: &DockingPercept, ctx: &mut CueContext<'_>, frame: &mut DockingCues) {
         self.echo.extract(&percept.envelope, ctx, &mut frame.echo);
-        frame.flower_score = self.templates.score(&percept.spectrum, &mut self.scratch);
+        let now = self.templates.score(&percept.spectrum, &mut self.scratch);
+        self.recent[self.call % CALLS] = now;
+        self.call = self.call.wrapping_add(1);
+        frame.flower_score_now = now;
+        frame.flower_score = self.recent.iter().copied().fold(1.0, f64::min);
+        frame.flower_range_m = self.flower_range(frame, ctx);
         frame.spectrum_silent = if percept.spectrum.is_silent() { 1.0 } else { 0.0 };
     }
 }

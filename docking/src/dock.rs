@@ -4,10 +4,9 @@
 //!   `max_turn_deg_s` (the approach loop's law, in SI units and gentler). Well inside the
 //!   flower's cone its echo is the loud one; outside it, the echo fades and the loop is not
 //!   chosen (its arbiter reads the flower cue).
-//! - **Range**: the echo-onset distance while it can be trusted (beyond `reliable_range_m`:
-//!   nearer, the emission leak masks the onset, which reads 0.46 m and then nothing,
-//!   docs/reference-model.md "near-range limit"); below it, dead reckoning from the last
-//!   trusted fix with the distance the body flew since (the efference copy).
+//! - **Range**: the cue frame's `flower_range_m`, the last fix on the flower dead-reckoned
+//!   since ([`crate::cues`]: inside half a metre the emission leak masks the onset), or the
+//!   echo-onset distance before any fix.
 //! - **Speed**: `hover_speed_m_s` within `hover_range_m`, rising linearly with range to
 //!   `max_speed_m_s` at `slow_from_m`: it never grows as the range shrinks.
 //! - **Ending**: success when the range is within `dock_range_m` at hover speed; failure
@@ -15,8 +14,8 @@
 //!   world ends the episode at any contact, and the task's labeller judges its side and
 //!   speed: a contact from the side or the back is the loop's failure there).
 
+use crate::cues::DockingCues;
 use brooks::{Behavior, BehaviorContext, CommandBounds, MotorCommand};
-use brooks_behaviors::EchoCues;
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 
@@ -32,8 +31,6 @@ pub struct DockConfig {
     pub slow_from_m: f64,
     pub turn_deg_s_per_db: f64,
     pub max_turn_deg_s: f64,
-    /// Onset distances beyond this are trusted as fixes.
-    pub reliable_range_m: f64,
     /// Docked within this range, m.
     pub dock_range_m: f64,
     /// Flown this far past the fix without contact: the flower was missed, m.
@@ -49,7 +46,6 @@ impl Default for DockConfig {
             slow_from_m: 1.5,
             turn_deg_s_per_db: 100.0,
             max_turn_deg_s: 500.0,
-            reliable_range_m: 0.5,
             dock_range_m: 0.08,
             overshoot_m: 0.3,
         }
@@ -89,7 +85,6 @@ impl DockConfig {
             self.slow_from_m,
             self.turn_deg_s_per_db,
             self.max_turn_deg_s,
-            self.reliable_range_m,
             self.dock_range_m,
             self.overshoot_m,
         ];
@@ -103,57 +98,41 @@ impl DockConfig {
     }
 }
 
-/// The docking loop and its running state (the fix and the distance flown since).
+/// The docking loop.
 #[derive(Clone, Debug, Default)]
 pub struct Dock {
     pub config: DockConfig,
-    fix_m: Option<f64>,
-    flown_m: f64,
 }
 
 impl Dock {
     pub fn new(config: DockConfig) -> Result<Self, String> {
         config.check()?;
-        Ok(Self {
-            config,
-            fix_m: None,
-            flown_m: 0.0,
-        })
+        Ok(Self { config })
     }
 
-    /// The range the loop believes, m, after this call's cues and the last executed command.
-    fn estimate(&mut self, cues: &EchoCues, ctx: &BehaviorContext<'_>) -> f64 {
-        if let Some(c) = ctx.executed {
-            if c.linear_m_s.is_finite() {
-                self.flown_m += c.linear_m_s.max(0.0) * ctx.dt_s;
-            }
-        }
-        let d = cues.onset_distance_m;
-        if !cues.is_silent() && d.is_finite() && d > self.config.reliable_range_m {
-            self.fix_m = Some(d);
-            self.flown_m = 0.0;
-        }
-        match self.fix_m {
-            Some(fix) => fix - self.flown_m,
-            None if d.is_finite() => d,
-            None => self.config.slow_from_m,
+    /// The range the loop flies by, m: the flower's, else the first echo's.
+    pub fn range_m(cues: &DockingCues) -> f64 {
+        if cues.flower_range_m.is_finite() {
+            cues.flower_range_m
+        } else if cues.echo.onset_distance_m.is_finite() {
+            cues.echo.onset_distance_m
+        } else {
+            f64::INFINITY
         }
     }
 }
 
-impl<F: AsRef<EchoCues>> Behavior<F> for Dock {
-    fn propose(&mut self, cues: &F, ctx: &mut BehaviorContext<'_>) -> MotorCommand {
-        let cues = cues.as_ref();
-        let range_m = self.estimate(cues, ctx);
+impl Behavior<DockingCues> for Dock {
+    fn propose(&mut self, cues: &DockingCues, ctx: &mut BehaviorContext<'_>) -> MotorCommand {
+        let range_m = Self::range_m(cues);
         let c = &self.config;
-        let speed = c.speed_m_s(range_m.max(0.0));
         let last_speed = ctx.executed.map_or(f64::INFINITY, |e| e.linear_m_s);
-        if range_m <= c.dock_range_m && last_speed <= c.hover_speed_m_s + 1e-9 && range_m > -c.overshoot_m {
-            ctx.succeed();
-        } else if range_m <= -c.overshoot_m {
+        if range_m <= -c.overshoot_m {
             ctx.fail();
+        } else if range_m <= c.dock_range_m && last_speed <= c.hover_speed_m_s + 1e-9 {
+            ctx.succeed();
         }
-        MotorCommand::new(speed, c.turn_rad_s(cues.iid_db))
+        MotorCommand::new(c.speed_m_s(range_m.max(0.0)), c.turn_rad_s(cues.echo.iid_db))
     }
 
     fn name(&self) -> Cow<'static, str> {
@@ -167,17 +146,13 @@ impl<F: AsRef<EchoCues>> Behavior<F> for Dock {
             angular_rad_s: (-w, w),
         }
     }
-
-    fn reset(&mut self) {
-        self.fix_m = None;
-        self.flown_m = 0.0;
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use brooks::{LoopStatus, SeedTree};
+    use brooks_behaviors::EchoCues;
     use proptest::prelude::*;
 
     proptest! {
@@ -211,48 +186,46 @@ mod tests {
 
         /// Whatever the cues, the loop's command is inside its bounds.
         #[test]
-        fn every_proposal_is_within_the_bounds(d in -1.0f64..10.0, iid in -100.0f64..100.0, silent in any::<bool>(), v in 0.0f64..3.0) {
+        fn every_proposal_is_within_the_bounds(d in -1.0f64..10.0, range in -1.0f64..10.0, fixed in any::<bool>(), iid in -100.0f64..100.0, v in 0.0f64..3.0) {
             let mut dock = Dock::default();
             let mut rng = SeedTree::new(1).rng();
-            let cues = EchoCues { onset_distance_m: d, iid_db: iid, silent: f64::from(u8::from(silent)), ..EchoCues::default() };
+            let mut cues = DockingCues { flower_range_m: if fixed { range } else { f64::INFINITY }, ..DockingCues::default() };
+            cues.echo = EchoCues { onset_distance_m: d, iid_db: iid, ..EchoCues::default() };
             let executed = Some(MotorCommand::new(v, 0.0));
             let mut ctx = BehaviorContext::new(3, 0.02, LoopStatus::Active, executed, &mut rng);
             let command = dock.propose(&cues, &mut ctx);
-            prop_assert!(Behavior::<EchoCues>::bounds(&dock).contains(&command), "{command:?}");
+            prop_assert!(dock.bounds().contains(&command), "{command:?}");
         }
     }
 
     #[test]
-    fn below_the_reliable_range_it_dead_reckons_and_docks_at_hover_speed() {
+    fn it_docks_at_hover_speed_and_fails_when_it_has_flown_past() {
         let mut dock = Dock::default();
         let mut rng = SeedTree::new(1).rng();
-        let far = EchoCues {
-            onset_distance_m: 0.6,
-            ..EchoCues::default()
+        let at = |range: f64| DockingCues {
+            flower_range_m: range,
+            ..DockingCues::default()
         };
-        let mut ctx = BehaviorContext::new(0, 0.02, LoopStatus::Active, None, &mut rng);
-        let first = dock.propose(&far, &mut ctx);
-        assert!(ctx.ending().is_none());
-        // Inside 0.5 m the onset reads 0.46 m whatever the range: the loop keeps its own count.
-        let masked = EchoCues {
-            onset_distance_m: 0.46,
-            ..EchoCues::default()
+        let hover = Some(MotorCommand::new(0.3, 0.0));
+        let fast = Some(MotorCommand::new(1.0, 0.0));
+        let ending = |dock: &mut Dock, range: f64, executed: Option<MotorCommand>, rng: &mut brooks::Rng| {
+            let mut ctx = BehaviorContext::new(1, 0.02, LoopStatus::Active, executed, rng);
+            let command = dock.propose(&at(range), &mut ctx);
+            (ctx.ending(), command)
         };
-        let mut executed = first;
-        let mut ended = None;
-        for step in 1..400 {
-            let mut ctx = BehaviorContext::new(step, 0.02, LoopStatus::Active, Some(executed), &mut rng);
-            executed = dock.propose(&masked, &mut ctx);
-            if let Some(e) = ctx.ending() {
-                ended = Some((step, e, executed));
-                break;
-            }
-        }
-        let (step, ending, command) = ended.expect("the loop ends");
-        assert_eq!(ending, brooks::LoopEnding::Succeeded);
-        assert!(command.linear_m_s <= 0.3 + 1e-12);
-        // 0.52 m flown at ≤ 1.5 m/s and ≥ 0.3 m/s takes between 18 and 90 steps of 20 ms.
-        assert!((18..=90).contains(&step), "{step}");
+        let (e, command) = ending(&mut dock, 0.05, hover, &mut rng);
+        assert_eq!(e, Some(brooks::LoopEnding::Succeeded));
+        assert!(command.linear_m_s <= 0.3);
+        assert_eq!(ending(&mut dock, 0.05, fast, &mut rng).0, None, "too fast to dock");
+        assert_eq!(ending(&mut dock, 0.5, hover, &mut rng).0, None);
+        assert_eq!(
+            ending(&mut dock, -0.4, hover, &mut rng).0,
+            Some(brooks::LoopEnding::Failed)
+        );
+        // Before any fix it flies by the first echo.
+        let mut cues = at(f64::INFINITY);
+        cues.echo.onset_distance_m = 2.0;
+        assert_eq!(Dock::range_m(&cues), 2.0);
     }
 
     #[test]

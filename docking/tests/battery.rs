@@ -99,6 +99,11 @@ fn a_policy_for_two_loops_is_refused_by_a_three_loop_bat() {
             && err.contains("\"dock\""),
         "{err}"
     );
-    let err = nectar.choose("sen", None).unwrap_err().to_string();
-    assert!(err.contains("policy file"), "{err}");
+    // Without a policy file, `sen` flies the committed three-loop network.
+    let committed = nectar.choose("sen", None).unwrap();
+    let bank = BankSpec::Procedural.open(&nectar.catalog.classes, 1).unwrap();
+    assert_eq!(
+        nectar.battery(&spec, bank, &committed, &config).unwrap().episodes.len(),
+        1
+    );
 }

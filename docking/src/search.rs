@@ -1,0 +1,119 @@
+//! The search loop: cast about until a flower-like echo is heard, then turn toward it.
+//!
+//! The foraging bat's approach loop homes on whatever echo is loudest and flies straight on
+//! through silence; in a meadow that leads it onto plants and then away into the open. A
+//! nectar bat searching for flowers does what insects and bats casting for an odour or an echo
+//! do: it flies in wide circles (`circle_deg_s`, at `speed_m_s`: a radius of about 1 m) and turns
+//! toward the louder ear only while the echo it hears is flower-like (this call's score at
+//! least `attract_score`).
+
+use crate::cues::DockingCues;
+use brooks::{Behavior, BehaviorContext, CommandBounds, MotorCommand};
+use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
+
+/// The search loop's laws. Units in the names.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SearchConfig {
+    pub speed_m_s: f64,
+    /// The turn while nothing flower-like is heard (+ = left), °/s.
+    pub circle_deg_s: f64,
+    pub turn_deg_s_per_db: f64,
+    pub max_turn_deg_s: f64,
+    /// This call's flower score at which an echo attracts the bat.
+    pub attract_score: f64,
+    /// Calls without a flower-like echo after which the bat casts about.
+    pub cast_after_steps: u64,
+}
+
+impl Default for SearchConfig {
+    fn default() -> Self {
+        Self {
+            speed_m_s: 1.2,
+            circle_deg_s: 45.0,
+            turn_deg_s_per_db: 100.0,
+            max_turn_deg_s: 500.0,
+            attract_score: 0.8,
+            cast_after_steps: 50,
+        }
+    }
+}
+
+/// The search loop and the calls since it last heard a flower-like echo.
+#[derive(Clone, Debug, Default)]
+pub struct Search {
+    pub config: SearchConfig,
+    unheard: u64,
+}
+
+impl Search {
+    /// The turn for a call's cues after `unheard` calls without a flower-like echo, rad/s:
+    /// toward the louder ear for a flower-like echo, straight on for a while, then the
+    /// circle; within the bound.
+    pub fn turn_rad_s(&self, cues: &DockingCues, unheard: u64) -> f64 {
+        let c = &self.config;
+        let turn = if cues.flower_score_now >= c.attract_score && cues.echo.iid_db.is_finite() {
+            c.turn_deg_s_per_db * cues.echo.iid_db
+        } else if unheard >= c.cast_after_steps {
+            c.circle_deg_s
+        } else {
+            0.0
+        };
+        let max = c.max_turn_deg_s.abs();
+        turn.clamp(-max, max).to_radians()
+    }
+}
+
+impl Behavior<DockingCues> for Search {
+    fn propose(&mut self, cues: &DockingCues, _ctx: &mut BehaviorContext<'_>) -> MotorCommand {
+        self.unheard = if cues.flower_score_now >= self.config.attract_score {
+            0
+        } else {
+            self.unheard.saturating_add(1)
+        };
+        MotorCommand::new(self.config.speed_m_s, self.turn_rad_s(cues, self.unheard))
+    }
+
+    fn reset(&mut self) {
+        self.unheard = 0;
+    }
+
+    fn name(&self) -> Cow<'static, str> {
+        Cow::Borrowed("search")
+    }
+
+    fn bounds(&self) -> CommandBounds {
+        let w = self.config.max_turn_deg_s.abs().to_radians();
+        CommandBounds {
+            linear_m_s: (self.config.speed_m_s, self.config.speed_m_s),
+            angular_rad_s: (-w, w),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Toward the louder ear for a flower-like echo; otherwise straight on, then the
+        /// circle once nothing flower-like was heard for long; never past the bound.
+        #[test]
+        fn it_turns_toward_flowers_and_casts_about_otherwise(iid in -100.0f64..100.0, score in 0.0f64..1.0, unheard in 0u64..200) {
+            let s = Search::default();
+            let mut cues = DockingCues { flower_score_now: score, ..DockingCues::default() };
+            cues.echo.iid_db = iid;
+            let w = s.turn_rad_s(&cues, unheard);
+            prop_assert!(w.abs() <= s.config.max_turn_deg_s.to_radians() + 1e-12);
+            if score >= s.config.attract_score && iid.abs() > 1e-9 {
+                prop_assert_eq!(w.signum(), iid.signum());
+            } else if score < s.config.attract_score && unheard >= s.config.cast_after_steps {
+                prop_assert!((w - s.config.circle_deg_s.to_radians()).abs() < 1e-12);
+            } else if score < s.config.attract_score {
+                prop_assert_eq!(w, 0.0);
+            }
+        }
+    }
+}
