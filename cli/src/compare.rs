@@ -13,13 +13,11 @@ use std::time::Instant;
 pub struct CompareArgs {
     /// Experiment spec.
     spec: PathBuf,
-    /// Arbiters by registered name: sen, rule, oracle, priority, fixed:LOOP, random.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "sen,rule,oracle,priority,fixed:avoid,random"
-    )]
-    arbiters: Vec<String>,
+    /// Arbiters by registered name. Foraging: sen, rule, oracle, priority, fixed:LOOP, random
+    /// (default: all of them, fixed:avoid); docking: utility, subsumption, sen, fixed:LOOP,
+    /// random (default: utility, subsumption, sen, random).
+    #[arg(long, value_delimiter = ',')]
+    arbiters: Option<Vec<String>>,
     /// Episodes (default: the spec's).
     #[arg(long)]
     episodes: Option<u64>,
@@ -61,8 +59,11 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     let registry = &bat.arbiters;
     let policy = args.policy.clone().map(PolicySource::File);
     // Resolve every name first, so that a typo fails before the first battery runs.
-    let choices = args
+    let names: Vec<String> = args
         .arbiters
+        .clone()
+        .unwrap_or_else(|| FORAGING_DEFAULT.map(String::from).into());
+    let choices = names
         .iter()
         .map(|name| {
             let policy = policy.as_ref().filter(|_| ArbiterChoice::takes_policy(name));
@@ -126,7 +127,9 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
     Ok(())
 }
 
-/// The arbiters compared on a docking experiment when `--arbiters` is left at its default.
+/// The arbiters compared on a foraging experiment when `--arbiters` is not given.
+const FORAGING_DEFAULT: [&str; 6] = ["sen", "rule", "oracle", "priority", "fixed:avoid", "random"];
+/// The arbiters compared on a docking experiment when `--arbiters` is not given.
 const DOCKING_DEFAULT: [&str; 4] = ["utility", "subsumption", "sen", "random"];
 
 /// `brooks compare` on a docking experiment: the docking labels, and how often each other
@@ -136,15 +139,10 @@ fn docking(args: &CompareArgs, spec: &brooks_worlds::experiment::ExperimentSpec)
     let nectar = brooks_docking::NectarBat::new()?;
     nectar.check(spec)?;
     let bank = args.bank.open(&nectar.catalog.classes, args.bank_seed)?;
-    let default: Vec<String> = "sen,rule,oracle,priority,fixed:avoid,random"
-        .split(',')
-        .map(String::from)
-        .collect();
-    let names: Vec<String> = if args.arbiters == default {
-        DOCKING_DEFAULT.map(String::from).into()
-    } else {
-        args.arbiters.clone()
-    };
+    let names: Vec<String> = args
+        .arbiters
+        .clone()
+        .unwrap_or_else(|| DOCKING_DEFAULT.map(String::from).into());
     let policy = args.policy.clone().map(PolicySource::File);
     let choices = names
         .iter()
@@ -223,7 +221,7 @@ fn docking(args: &CompareArgs, spec: &brooks_worlds::experiment::ExperimentSpec)
         all.insert(
             choice.name().to_string(),
             json!({ "rates": rates, "loop_shares": shares, "decisions_differ": differ_json,
-                    "steps": counts.steps.load(std::sync::atomic::Ordering::Relaxed) }),
+                    "steps": report.episodes.iter().map(|e| e.steps).sum::<u64>() }),
         );
     }
     let _ = writeln!(

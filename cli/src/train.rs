@@ -81,7 +81,7 @@ pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
         let bank = args.bank.open(&nectar.catalog.classes, args.bank_seed)?;
         let env = DockingCurriculumEnv::new(&nectar, &schedule.phases, bank.clone())?;
         let eval_env = DockingCurriculumEnv::new(&nectar, &schedule.phases, bank)?;
-        let observation = brooks_docking::training::observation(nectar.blank_percept().spectrum.power.len());
+        let observation = brooks_docking::training::observation(&nectar.blank_percept());
         return train(args, schedule, env, eval_env, observation);
     }
     let bat = Bat::reference()?;

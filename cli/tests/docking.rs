@@ -59,7 +59,7 @@ fn echo_synth_writes_the_flower_like_any_class_and_its_opening_matters() {
 #[test]
 fn compare_flies_the_docking_arbiters_on_the_same_episodes() {
     let spec = root().join("docking/specs/two-flowers.toml");
-    let o = compare(&spec, "4", "utility,subsumption", &["--json"]);
+    let o = compare(&spec, "4", "utility,subsumption,fixed:search,fixed:dock", &["--json"]);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
@@ -73,9 +73,11 @@ fn compare_flies_the_docking_arbiters_on_the_same_episodes() {
         .map(|l| utility["rates"][l].as_f64().unwrap())
         .sum();
     assert!((total - 1.0).abs() < 1e-9, "{json}");
-    let differ = utility["decisions_differ"]["subsumption"].as_f64().unwrap();
-    assert!((0.0..=1.0).contains(&differ));
-    assert!(utility["steps"].as_u64().unwrap() > 0);
+    // Two fixed arbiters of different loops disagree on every step, either way round.
+    let differ = |a: &str, b: &str| json["arbiters"][a]["decisions_differ"][b].as_f64().unwrap();
+    assert_eq!(differ("fixed:search", "fixed:dock"), 1.0);
+    assert_eq!(differ("fixed:dock", "fixed:search"), 1.0);
+    assert!(utility["steps"].as_u64().unwrap() >= 4);
     let o = compare(&spec, "1", "rule", &[]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown arbiter `rule`"));

@@ -7,13 +7,13 @@ use crate::cues::{DockingCueExtractor, DockingCues, FlowerTemplates, FLOWER_LIKE
 use crate::dock::{Dock, DockConfig};
 use crate::ear::{DockingEar, DockingPercept};
 use crate::flower::{self, FlowerModel, FLOWER};
-use crate::labeller::{DockingLabeller, DockingOutcome, DockingRules};
+use crate::labeller::{DockingLabeller, DockingOutcome, DockingRules, LABELS};
 use crate::search::Search;
 use crate::shadow::{Disagreements, Shadowed};
 use crate::DockingError;
 use brooks::battery::{run_battery, BatteryConfig, BatteryReport};
 use brooks::registry::Registry;
-use brooks::{Agent, Arbiter, ArbiterInput, AssemblyError, Behavior, BoxedBehavior, Sensor as _};
+use brooks::{Agent, Arbiter, ArbiterInput, AssemblyError, Behavior, BoxedBehavior, Features as _, Sensor as _};
 use brooks_arbiters::{Fixed, Layer, Priority, RandomChoice, Utility};
 use brooks_bat::{Policy, PolicySource};
 use brooks_behaviors::{Approach, Avoid};
@@ -41,7 +41,7 @@ pub type LoopRegistry = Registry<DockingLoop, ()>;
 pub type ArbiterRegistry = Registry<dyn Arbiter<DockingPercept, DockingCues> + Send, Option<Arc<Sen>>>;
 
 /// The committed three-loop SEN (`models/sen-docking.safetensors`, trained by
-/// `brooks train docking/specs/dock-train.toml`), embedded so that `sen` flies from anywhere.
+/// `brooks train docking/specs/dock-train.toml --seed 2`), embedded so that `sen` flies from anywhere.
 pub const DEFAULT_POLICY_BYTES: &[u8] = include_bytes!("../../models/sen-docking.safetensors");
 /// How the embedded policy is named in errors and tables.
 pub const DEFAULT_POLICY: &str = "builtin:sen-docking";
@@ -150,6 +150,8 @@ pub fn register_classes(classes: &mut ClassRegistry) -> Result<(), DockingError>
 pub struct ArbiterChoice {
     name: String,
     policy: Option<Arc<Sen>>,
+    /// Where the policy came from, for errors.
+    origin: String,
 }
 
 impl ArbiterChoice {
@@ -191,7 +193,7 @@ impl NectarBat {
         loops
             .register(
                 SEARCH,
-                "circle until a flower-like echo is heard, then turn toward it",
+                "fly on, turn toward a flower-like echo, cast in circles without one",
                 |_, _| Ok(Box::new(Search::default())),
             )
             .map_err(invalid)?;
@@ -212,6 +214,8 @@ impl NectarBat {
     /// one ([`DEFAULT_POLICY`]). Built once, so that an unknown name
     /// fails before any run.
     pub fn choose(&self, name: &str, policy: Option<&PolicySource>) -> Result<ArbiterChoice, DockingError> {
+        let origin = policy.map_or(DEFAULT_POLICY.to_string(), ToString::to_string);
+        let policy_origin = origin.clone();
         let policy = match (name, policy) {
             ("sen", Some(source)) => Some(Arc::new(Policy::load(source)?.sen)),
             ("sen", None) => Some(Arc::new(default_sen()?)),
@@ -220,6 +224,7 @@ impl NectarBat {
         let choice = ArbiterChoice {
             name: name.to_string(),
             policy,
+            origin: policy_origin,
         };
         self.arbiters
             .make(&choice.name, &choice.policy)
@@ -249,7 +254,48 @@ impl NectarBat {
                 ),
             ));
         }
-        DockingRules::from_params(&spec.protocol.params).map_err(|(key, reason)| fault(&key, reason))
+        let p = &spec.protocol;
+        if p.redraw_timeouts || p.successes_only {
+            let key = if p.redraw_timeouts {
+                "protocol.redraw_timeouts"
+            } else {
+                "protocol.successes_only"
+            };
+            return Err(fault(
+                key,
+                "the docking labeller keeps every episode; it does not re-draw".into(),
+            ));
+        }
+        let labels: Vec<&str> = p.outcomes.iter().map(String::as_str).collect();
+        if labels != LABELS {
+            return Err(fault(
+                "protocol.outcomes",
+                format!("the docking task's outcomes are {LABELS:?}, in that order; got {labels:?}"),
+            ));
+        }
+        DockingRules::from_params(&p.params).map_err(|(key, reason)| fault(&key, reason))
+    }
+
+    /// A network must read the ear's features: a policy of another width would be fed zeros
+    /// (or cut short) without a word. Checked after the agent, so that a policy for other
+    /// loops is refused first, by its loops.
+    fn check_width(&self, spec: &ExperimentSpec, choice: &ArbiterChoice) -> Result<(), DockingError> {
+        let Some(sen) = &choice.policy else {
+            return Ok(());
+        };
+        self.agent(spec, Box::new(Sen::clone(sen)))?;
+        let (inputs, features) = (sen.weights().architecture.inputs, self.blank_percept().feature_len());
+        if inputs == features {
+            return Ok(());
+        }
+        Err(DockingError::Key {
+            origin: spec.origin.clone(),
+            key: "agent.cues".into(),
+            reason: format!(
+                "the policy {} reads {inputs} features; the nectar bat's ear gives {features}",
+                choice.origin
+            ),
+        })
     }
 
     /// The world of `spec`, its names resolved against the catalog (with the flower).
@@ -257,19 +303,22 @@ impl NectarBat {
         Ok(spec.world(&self.catalog)?)
     }
 
-    /// The nectar bat flying `spec` with `arbiter`.
-    pub fn agent(&self, spec: &ExperimentSpec, arbiter: DockingArbiter) -> Result<DockingAgent, DockingError> {
-        let loops = spec
-            .agent
+    /// The loops of `spec`'s agent, in order.
+    pub fn loops_of(&self, spec: &ExperimentSpec) -> Result<Vec<BoxedBehavior<DockingCues>>, AssemblyError> {
+        spec.agent
             .loops
             .iter()
             .map(|name| self.loops.make(name, &()).map_err(AssemblyError::from))
-            .collect::<Result<Vec<BoxedBehavior<DockingCues>>, _>>()
-            .map_err(|source| DockingError::Agent {
-                origin: spec.origin.clone(),
-                key: "agent.loops",
-                source,
-            })?;
+            .collect()
+    }
+
+    /// The nectar bat flying `spec` with `arbiter`.
+    pub fn agent(&self, spec: &ExperimentSpec, arbiter: DockingArbiter) -> Result<DockingAgent, DockingError> {
+        let loops = self.loops_of(spec).map_err(|source| DockingError::Agent {
+            origin: spec.origin.clone(),
+            key: "agent.loops",
+            source,
+        })?;
         let cues = self.cue_extractor();
         Agent::new(DockingEar::default(), cues, loops, arbiter, spec.run.dt_s()).map_err(|source| DockingError::Agent {
             origin: spec.origin.clone(),
@@ -323,6 +372,9 @@ impl NectarBat {
     ) -> Result<(DockingReport, Arc<Disagreements>), DockingError> {
         let rules = self.check(spec)?;
         let world = self.world_of(spec)?;
+        for c in std::iter::once(choice).chain(shadows) {
+            self.check_width(spec, c)?;
+        }
         let counts = Disagreements::new(shadows.len());
         let make = |c: &ArbiterChoice| -> Result<DockingArbiter, AssemblyError> {
             Ok(self.arbiters.make(&c.name, &c.policy)?)

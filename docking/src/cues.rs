@@ -38,7 +38,8 @@ use std::sync::Arc;
 const LOG_FLOOR: f64 = 1e-3;
 
 /// The spectrum in dB re its peak, floored, with its mean removed and scaled to unit norm:
-/// the correlation of two such shapes is their dot product. `None` for silence.
+/// the correlation of two such shapes is their dot product. `false` (and `out` unusable) for
+/// silence or a flat spectrum.
 fn shape(power: &[f64], out: &mut Vec<f64>) -> bool {
     out.clear();
     let peak = power.iter().copied().filter(|p| p.is_finite()).fold(0.0f64, f64::max);
@@ -59,6 +60,9 @@ fn shape(power: &[f64], out: &mut Vec<f64>) -> bool {
     true
 }
 
+/// The seed of the generator the flower's templates are learned from.
+pub const TEMPLATE_SEED: u64 = 1001;
+
 /// The calls over which the flower evidence is the lowest score.
 pub const CALLS: usize = 3;
 /// A call is flower-like at this score (over [`CALLS`] calls).
@@ -75,13 +79,17 @@ pub struct FlowerTemplates {
 }
 
 impl FlowerTemplates {
-    /// Learn the templates from the flower class of `classes`, as the embedded procedural bank
-    /// renders it (seed 1, the first repeat, straight ahead and square to its opening),
-    /// through `stage`.
+    /// Learn the templates from the flower class of `classes`, as the procedural generator
+    /// renders it with a seed of its own ([`TEMPLATE_SEED`], not the batteries' banks: the
+    /// flower the bat learned on is not the one it flies to), the first repeat, straight
+    /// ahead and square to its opening, through `stage`.
     pub fn learn(classes: &ClassRegistry, stage: &mut SpectralStage) -> Result<Self, String> {
         let id = classes.resolve(FLOWER).map_err(|e| e.to_string())?;
         let class = classes.class(id);
-        let source = ProceduralSource::new(ProceduralConfig::default());
+        let source = ProceduralSource::new(ProceduralConfig {
+            seed: TEMPLATE_SEED,
+            ..ProceduralConfig::default()
+        });
         let mut spectrum = OnsetSpectrum::default();
         let mut templates = Vec::new();
         for &distance_m in &class.distances_m {
@@ -281,6 +289,59 @@ impl CueExtractor<DockingPercept> for DockingCueExtractor {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The fix is kept, negative, down to the distance past it at which it is forgotten, so
+    /// that the dock loop's failure (flown past by less than that) can fire.
+    #[test]
+    fn a_fix_goes_negative_before_it_is_forgotten_and_the_dock_loop_fails_on_it() {
+        use crate::dock::Dock;
+        use brooks::{Behavior, BehaviorContext, LoopEnding, LoopStatus, MotorCommand, SeedTree};
+        let mut x = DockingCueExtractor::new(Arc::new(FlowerTemplates { templates: Vec::new() }));
+        let mut rng = SeedTree::new(1).rng();
+        // The last flower-like call, just beyond the leak's mask.
+        let mut frame = DockingCues {
+            flower_score: 1.0,
+            flower_score_now: 1.0,
+            ..DockingCues::default()
+        };
+        frame.echo.onset_distance_m = 0.52;
+        let ctx = CueContext {
+            step: 0,
+            dt_s: 0.02,
+            executed: None,
+            rng: &mut rng,
+        };
+        assert_eq!(x.flower_range(&frame, &ctx), 0.52);
+        // Then silence (the leak's mask), flying at 1 m/s: 2 cm per call.
+        frame.flower_score = 0.0;
+        frame.flower_score_now = 0.0;
+        frame.echo = EchoCues {
+            silent: 1.0,
+            onset_distance_m: 3.51,
+            ..EchoCues::default()
+        };
+        let (mut dock, mut failed, mut lowest) = (Dock::default(), false, f64::INFINITY);
+        let mut loop_rng = SeedTree::new(2).rng();
+        for step in 1..100 {
+            let executed = Some(MotorCommand::new(1.0, 0.0));
+            let ctx = CueContext {
+                step,
+                dt_s: 0.02,
+                executed,
+                rng: &mut rng,
+            };
+            frame.flower_range_m = x.flower_range(&frame, &ctx);
+            if frame.flower_range_m.is_finite() {
+                lowest = lowest.min(frame.flower_range_m);
+            }
+            let mut bctx = BehaviorContext::new(step, 0.02, LoopStatus::Active, executed, &mut loop_rng);
+            dock.propose(&frame, &mut bctx);
+            failed |= bctx.ending() == Some(LoopEnding::Failed);
+        }
+        assert!(lowest < -dock.config.overshoot_m && lowest > -FORGET_PAST_M, "{lowest}");
+        assert!(failed, "the dock loop fails once flown past");
+        assert!(frame.flower_range_m.is_infinite(), "and the fix is forgotten");
+    }
 
     #[test]
     fn a_shape_is_unit_norm_and_zero_mean_and_silence_has_none() {

@@ -9,12 +9,14 @@
 //!   echo-onset distance before any fix.
 //! - **Speed**: `hover_speed_m_s` within `hover_range_m`, rising linearly with range to
 //!   `max_speed_m_s` at `slow_from_m`: it never grows as the range shrinks.
-//! - **Ending**: success when the range is within `dock_range_m` at hover speed; failure
-//!   when the body has flown `overshoot_m` past the fix without touching the flower (the
+//! - **Ending**: success when the range is within `dock_range_m` (the flower's contact
+//!   radius) at hover speed; failure when the body has flown `overshoot_m` past the fix
+//!   without touching the flower (the
 //!   world ends the episode at any contact, and the task's labeller judges its side and
 //!   speed: a contact from the side or the back is the loop's failure there).
 
-use crate::cues::DockingCues;
+use crate::cues::{DockingCues, FORGET_PAST_M};
+use crate::flower::CONTACT_RADIUS_M;
 use brooks::{Behavior, BehaviorContext, CommandBounds, MotorCommand};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
@@ -33,7 +35,8 @@ pub struct DockConfig {
     pub max_turn_deg_s: f64,
     /// Docked within this range, m.
     pub dock_range_m: f64,
-    /// Flown this far past the fix without contact: the flower was missed, m.
+    /// Flown this far past the fix without contact: the flower was missed, m. Less than
+    /// [`FORGET_PAST_M`], the distance past a fix at which the cue forgets it.
     pub overshoot_m: f64,
 }
 
@@ -46,8 +49,8 @@ impl Default for DockConfig {
             slow_from_m: 1.5,
             turn_deg_s_per_db: 100.0,
             max_turn_deg_s: 500.0,
-            dock_range_m: 0.08,
-            overshoot_m: 0.3,
+            dock_range_m: CONTACT_RADIUS_M,
+            overshoot_m: 0.2,
         }
     }
 }
@@ -94,6 +97,11 @@ impl DockConfig {
         if self.hover_speed_m_s > self.max_speed_m_s || self.hover_range_m >= self.slow_from_m {
             return Err("hover speed ≤ top speed and hover range < slow-from range".into());
         }
+        if self.overshoot_m >= FORGET_PAST_M {
+            return Err(format!(
+                "the overshoot must be less than the {FORGET_PAST_M} m past a fix at which the cue forgets it"
+            ));
+        }
         Ok(())
     }
 }
@@ -110,14 +118,15 @@ impl Dock {
         Ok(Self { config })
     }
 
-    /// The range the loop flies by, m: the flower's, else the first echo's.
+    /// The range the loop flies by, m: the flower's, else the first echo's (infinite when
+    /// nothing is heard: the onset then reads its last bin, 3.51 m).
     pub fn range_m(cues: &DockingCues) -> f64 {
         if cues.flower_range_m.is_finite() {
             cues.flower_range_m
-        } else if cues.echo.onset_distance_m.is_finite() {
-            cues.echo.onset_distance_m
-        } else {
+        } else if cues.echo.is_silent() || cues.echo.onset_distance_m.is_nan() {
             f64::INFINITY
+        } else {
+            cues.echo.onset_distance_m
         }
     }
 }

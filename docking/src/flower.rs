@@ -32,8 +32,9 @@ use std::sync::Arc;
 /// The class's name in arenas, tasks and `brooks echo synth --class`.
 pub const FLOWER: &str = "flower";
 
-/// The carrier of the procedural bank's calls, Hz (`ProceduralConfig::carrier_hz`): the
-/// depth of the dish is set in its half wavelengths so that the ripple's peak sits on it.
+/// The carrier of the default procedural bank's calls, Hz, for the figures quoted in docs and
+/// tests; the echo model reads the carrier of the bank that renders it
+/// (`ProceduralConfig::carrier_hz`), so that the notch stays on it.
 pub const CARRIER_HZ: f64 = 40_200.0;
 
 /// The flower's echo model. Units in the names; strengths are the pulse amplitude at 1 m in
@@ -80,9 +81,15 @@ impl Default for FlowerModel {
 }
 
 impl FlowerModel {
-    /// The one-way distance between the rim and the back of the dish, m.
+    /// The one-way distance between the rim and the back of the dish for calls on the
+    /// default carrier, m.
     pub fn depth_m(&self) -> f64 {
-        self.depth_half_waves * SPEED_OF_SOUND_M_S / (2.0 * CARRIER_HZ)
+        self.depth_at(CARRIER_HZ)
+    }
+
+    /// The same for calls on `carrier_hz`, m.
+    pub fn depth_at(&self, carrier_hz: f64) -> f64 {
+        self.depth_half_waves * SPEED_OF_SOUND_M_S / (2.0 * carrier_hz)
     }
 
     /// The two-way delay between the two surfaces' echoes, s: the ripple's period in
@@ -153,14 +160,8 @@ impl ProceduralObject for FlowerModel {
         scene.reflect(rim, rim_strength, self.spreading_exponent, 0.0, azimuth, jitter);
         if inside > 0.0 {
             let back = strength * self.back_ratio * inside;
-            scene.reflect(
-                rim + self.depth_m(),
-                back,
-                self.spreading_exponent,
-                0.0,
-                azimuth,
-                jitter,
-            );
+            let depth = self.depth_at(scene.config().carrier_hz);
+            scene.reflect(rim + depth, back, self.spreading_exponent, 0.0, azimuth, jitter);
         }
     }
 }

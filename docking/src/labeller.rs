@@ -5,22 +5,27 @@
 //! | `docked` | the head touched a flower from inside its opening cone at or below hover speed |
 //! | `collision` | the head touched a plant, or a flower too fast |
 //! | `wrong_side` | the head touched a flower from outside its cone (its side or back) |
-//! | `lost` | the episode ran out with no flower-like echo heard for `lost_after_steps` |
+//! | `lost` | the episode ran out with no flower-like echo heard for `lost_after_steps` (or none at all) |
 //! | `timeout` | the episode ran out with a flower still in earshot |
 //!
 //! Its parameters are the experiment's `[protocol.params]` (`cone_deg`, `hover_speed_m_s`,
 //! `lost_after_steps`, `flower_score`), checked when the experiment is loaded.
 
 use crate::cues::DockingCues;
+use crate::cues::FLOWER_LIKE;
+use crate::dock::DockConfig;
 use crate::ear::DockingPercept;
+use crate::flower::FlowerModel;
 use brooks::battery::{EpisodeOutcome, Labeller, Verdict};
 use brooks::trace::{StepRecord, TraceError};
 use brooks::{EpisodeSummary, Event, TraceSink};
-use brooks_worlds::echo_vr::EchoInfo;
+use brooks_worlds::echo_vr::{Contact, EchoInfo};
 use serde::{Deserialize, Serialize};
 
+/// The label of a docking.
+pub const DOCKED: &str = "docked";
 /// The labels, in the order tables print them.
-pub const LABELS: [&str; 5] = ["docked", "collision", "wrong_side", "lost", "timeout"];
+pub const LABELS: [&str; 5] = [DOCKED, "collision", "wrong_side", "lost", "timeout"];
 
 /// The labeller's parameters (`[protocol.params]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -36,13 +41,15 @@ pub struct DockingRules {
     pub flower_score: f64,
 }
 
+/// The defaults are the flower's cone, the dock loop's hover speed and the cue's flower-like
+/// score: a task that changes those says so in its params.
 impl Default for DockingRules {
     fn default() -> Self {
         Self {
-            cone_deg: 45.0,
-            hover_speed_m_s: 0.3,
+            cone_deg: FlowerModel::default().cone_deg,
+            hover_speed_m_s: DockConfig::default().hover_speed_m_s,
             lost_after_steps: 100,
-            flower_score: 0.9,
+            flower_score: FLOWER_LIKE,
         }
     }
 }
@@ -108,23 +115,22 @@ impl DockingLabeller {
         }
     }
 
-    /// The label of an episode that ended on `event`, with the contact as the world reported it.
+    /// The label of the episode whose last step reported `info` (its event and contact).
     pub fn judge(&self, info: &EchoInfo) -> DockingOutcome {
         let contact = info.contact.as_ref();
         let (speed, aspect) = (contact.map(|c| c.speed_m_s), contact.map(|c| c.aspect_deg));
+        let r = &self.rules;
+        // Written so that a NaN aspect or speed is not a docking.
+        let from_front = |c: &Contact| c.aspect_deg.abs() <= r.cone_deg;
+        let hovering = |c: &Contact| c.speed_m_s <= r.hover_speed_m_s + 1e-3;
         let label = match (&info.event, contact) {
-            (Event::Contact { .. }, Some(c)) if c.aspect_deg.abs() > self.rules.cone_deg => "wrong_side",
-            (Event::Contact { .. }, Some(c)) if c.speed_m_s > self.rules.hover_speed_m_s + 1e-3 => "collision",
-            (Event::Contact { .. }, _) => "docked",
-            (Event::Collision { .. }, _) => "collision",
-            _ => {
-                let silent_for = self.last_flower_step.map_or(self.steps, |s| self.steps - s);
-                if silent_for >= self.rules.lost_after_steps {
-                    "lost"
-                } else {
-                    "timeout"
-                }
-            }
+            (Event::Contact { .. }, Some(c)) if from_front(c) && hovering(c) => DOCKED,
+            (Event::Contact { .. }, Some(c)) if !from_front(c) => "wrong_side",
+            (Event::Contact { .. }, _) | (Event::Collision { .. }, _) => "collision",
+            _ => match self.last_flower_step {
+                Some(s) if self.steps - s < r.lost_after_steps => "timeout",
+                _ => "lost",
+            },
         };
         DockingOutcome {
             label: label.to_string(),
@@ -161,6 +167,45 @@ impl Labeller<DockingPercept, DockingCues, EchoInfo> for DockingLabeller {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn info(event: Event, aspect_deg: f64, speed_m_s: f64) -> EchoInfo {
+        EchoInfo {
+            pose: brooks::Pose::new(0.0, 0.0, 0.0),
+            event,
+            target: None,
+            contact_azimuth_deg: None,
+            contact: Some(Contact {
+                object: 0,
+                class: "flower".into(),
+                azimuth_deg: 0.0,
+                aspect_deg,
+                speed_m_s,
+            }),
+            level: 0,
+            steps_since_capture: 0,
+            objects_in_view: 1,
+        }
+    }
+
+    #[test]
+    fn contacts_are_judged_by_side_and_speed_and_nan_is_no_docking() {
+        let l = DockingLabeller::new(DockingRules::default());
+        let contact = Event::Contact { object: 0 };
+        let label = |aspect: f64, speed: f64| l.judge(&info(contact.clone(), aspect, speed)).label;
+        assert_eq!(label(10.0, 0.3), "docked");
+        assert_eq!(label(-44.0, 0.1), "docked");
+        assert_eq!(label(60.0, 0.3), "wrong_side");
+        assert_eq!(label(170.0, 2.0), "wrong_side");
+        assert_eq!(label(0.0, 0.5), "collision");
+        assert_eq!(label(f64::NAN, 0.3), "wrong_side");
+        assert_eq!(label(0.0, f64::NAN), "collision");
+        assert_eq!(
+            l.judge(&info(Event::Collision { object: 1 }, 0.0, 0.3)).label,
+            "collision"
+        );
+        // Out of time, never having heard a flower: lost, however short the episode.
+        assert_eq!(l.judge(&info(Event::TimeLimit, 0.0, 0.0)).label, "lost");
+    }
 
     #[test]
     fn params_are_checked_naming_the_key() {

@@ -10,7 +10,7 @@
 //! | [`spectrum`] | the spectral stage: the first echo's power spectrum (rustfft) |
 //! | [`ear`] | the ear: the reference cochlea beside the spectral stage |
 //! | [`cues`] | the cue frame and the flower-likeness score, from learned templates |
-//! | [`search`] | the search loop: circle until a flower-like echo is heard, then turn to it |
+//! | [`search`] | the search loop: fly on, turn toward a flower-like echo, cast in circles after a second without one |
 //! | [`dock`] | the docking loop: its turn law, velocity profile and endings |
 //! | [`labeller`] | the outcomes: docked, collision, wrong side, lost, timeout |
 //! | [`shadow`] | how often arbiters would have chosen otherwise on the same steps |

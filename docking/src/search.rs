@@ -1,11 +1,13 @@
-//! The search loop: cast about until a flower-like echo is heard, then turn toward it.
+//! The search loop: fly on, turn toward a flower-like echo, and cast about in circles once
+//! none has been heard for a while.
 //!
 //! The foraging bat's approach loop homes on whatever echo is loudest and flies straight on
 //! through silence; in a meadow that leads it onto plants and then away into the open. A
-//! nectar bat searching for flowers does what insects and bats casting for an odour or an echo
-//! do: it flies in wide circles (`circle_deg_s`, at `speed_m_s`: a radius of about 1 m) and turns
-//! toward the louder ear only while the echo it hears is flower-like (this call's score at
-//! least `attract_score`).
+//! nectar bat searching for flowers does what animals casting for an odour or an echo do: it
+//! flies straight on at `speed_m_s`, turns toward the louder ear only while the echo it hears
+//! is flower-like (this call's score at least `attract_score`), and once it has heard nothing
+//! flower-like for `cast_after_steps` calls it casts about in wide circles (`circle_deg_s`:
+//! 45 °/s at 1.2 m/s, a radius of about 1.5 m) until it does.
 
 use crate::cues::DockingCues;
 use brooks::{Behavior, BehaviorContext, CommandBounds, MotorCommand};

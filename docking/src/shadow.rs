@@ -2,7 +2,7 @@
 //! what they would have chosen on every step it saw, and the steps where their choice differs
 //! are counted. `brooks compare` prints the counts for docking experiments.
 
-use brooks::{Arbiter, ArbiterInput, Decision, Rng, SeedTree};
+use brooks::{Arbiter, ArbiterInput, Decision, Rng};
 use std::borrow::Cow;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
@@ -35,13 +35,14 @@ impl Disagreements {
     }
 }
 
-/// The driving arbiter with its shadows. The shadows draw from a stream of their own, so
-/// that the driver's decisions, and with them the episodes, are those it makes alone.
+/// The driving arbiter with its shadows. The shadows draw from a copy of the episode's
+/// arbiter stream taken before the driver decides, so that the driver's decisions, and with
+/// them the episodes, are those it makes alone, and the counts are the same however the
+/// battery's episodes are spread over threads.
 pub struct Shadowed<A> {
     driver: A,
     shadows: Vec<A>,
     counts: Arc<Disagreements>,
-    rng: Rng,
 }
 
 impl<A> Shadowed<A> {
@@ -50,17 +51,17 @@ impl<A> Shadowed<A> {
             driver,
             shadows,
             counts,
-            rng: SeedTree::new(0).child("shadows").rng(),
         }
     }
 }
 
 impl<P, F, A: Arbiter<P, F>> Arbiter<P, F> for Shadowed<A> {
     fn decide(&mut self, input: &ArbiterInput<'_, P, F>, rng: &mut Rng) -> Decision {
+        let mut own: Rng = rng.clone();
         let decision = self.driver.decide(input, rng);
         self.counts.steps.fetch_add(1, Ordering::Relaxed);
         for (shadow, differ) in self.shadows.iter_mut().zip(&self.counts.differ) {
-            if shadow.decide(input, &mut self.rng).selected() != decision.selected() {
+            if shadow.decide(input, &mut own).selected() != decision.selected() {
                 differ.fetch_add(1, Ordering::Relaxed);
             }
         }

@@ -10,10 +10,10 @@
 use crate::assembly::NectarBat;
 use crate::cues::DockingCueExtractor;
 use crate::ear::{DockingEar, DockingPercept};
-use crate::labeller::{DockingLabeller, DockingRules};
+use crate::labeller::{DockingLabeller, DockingRules, DOCKED};
 use crate::DockingError;
 use brooks::spec::StartSpec;
-use brooks::{EnvError, Environment, Event, SelectionEnv, Transition};
+use brooks::{EnvError, Environment, Event, Features as _, SelectionEnv, Transition};
 use brooks_sen::train::Curriculum;
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::{EchoInfo, EchoVr};
@@ -24,57 +24,78 @@ use std::sync::Arc;
 pub type DockingSelectionEnv = SelectionEnv<EchoVr, DockingEar, DockingCueExtractor>;
 
 /// How the SEN's policy files describe the nectar bat's observation.
-pub fn observation(band_bins: usize) -> serde_json::Value {
+pub fn observation(percept: &DockingPercept) -> serde_json::Value {
+    let (bins, band) = (percept.envelope.bins(), percept.spectrum.power.len());
     serde_json::json!({
-        "features": 100 + band_bins,
-        "layout": format!("left ear bins 0-49, right ear bins 0-49, then {band_bins} spectral band bins"),
+        "features": percept.feature_len(),
+        "layout": format!("left ear bins 0-{last}, right ear bins 0-{last}, then {band} spectral band bins", last = bins.saturating_sub(1)),
         "percept": "the foraging bat's cochlear envelope, then the first echo's power spectrum in dB re its peak, -30..0 dB mapped to 0..1 (brooks-docking ear.rs)",
     })
 }
 
-/// The training environment moved through the curriculum's phases.
-pub struct DockingCurriculumEnv {
-    env: DockingSelectionEnv,
-    phases: Vec<(Task, StartSpec)>,
+/// One phase as the environment applies it: its task and start, its labelling rules and the
+/// rewards its judgement pays.
+struct Phase {
+    task: Task,
+    start: StartSpec,
     rules: DockingRules,
     goal_reward: f64,
     collision_reward: f64,
 }
 
+/// The training environment moved through the curriculum's phases.
+pub struct DockingCurriculumEnv {
+    env: DockingSelectionEnv,
+    phases: Vec<Phase>,
+    phase: usize,
+}
+
 impl DockingCurriculumEnv {
-    /// The environment of `phases` (docking experiments sharing one arena and agent).
+    /// The environment of `phases` (docking experiments sharing one arena and agent, as the
+    /// schedule checked), each checked as a docking experiment; an error names the file and key.
     pub fn new(nectar: &NectarBat, phases: &[ExperimentSpec], bank: Arc<EchoBank>) -> Result<Self, DockingError> {
         let first = phases
             .first()
             .ok_or_else(|| DockingError::Invalid("a training spec needs at least one phase".into()))?;
-        let rules = nectar.check(first)?;
         let resolved = phases
             .iter()
-            .map(|p| Ok((nectar.world_of(p)?.task, p.run.start)))
+            .map(|p| {
+                Ok(Phase {
+                    rules: nectar.check(p)?,
+                    task: nectar.world_of(p)?.task,
+                    start: p.run.start,
+                    goal_reward: p.task.goal_reward,
+                    collision_reward: p.task.collision_reward,
+                })
+            })
             .collect::<Result<Vec<_>, DockingError>>()?;
         let world = nectar.world_of(first)?;
-        let loops = first
-            .agent
-            .loops
-            .iter()
-            .map(|name| nectar.loops.make(name, &()))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(brooks::AssemblyError::from)?;
+        let at = |key: &'static str| {
+            move |source: brooks::AssemblyError| DockingError::Agent {
+                origin: first.origin.clone(),
+                key,
+                source,
+            }
+        };
+        let loops = nectar.loops_of(first).map_err(at("agent.loops"))?;
         let env = SelectionEnv::new(
             nectar.echo_vr(first, &world, bank),
             DockingEar::default(),
             nectar.cue_extractor(),
             loops,
             first.run.dt_s(),
-        )?
+        )
+        .map_err(at("agent.loops"))?
         .with_end_on(first.run.end_on.clone())
-        .map_err(|e| DockingError::Invalid(e.to_string()))?;
+        .map_err(|e| DockingError::Key {
+            origin: first.origin.clone(),
+            key: "run.end_on".into(),
+            reason: e.to_string(),
+        })?;
         Ok(Self {
             env,
             phases: resolved,
-            rules,
-            goal_reward: first.task.goal_reward,
-            collision_reward: first.task.collision_reward,
+            phase: 0,
         })
     }
 }
@@ -89,11 +110,14 @@ impl Environment for DockingCurriculumEnv {
     }
 
     fn step(&mut self, action: &usize) -> Result<Transition<'_, DockingPercept, EchoInfo>, EnvError> {
-        let judge = DockingLabeller::new(self.rules);
-        let (goal, collision) = (self.goal_reward, self.collision_reward);
+        let Some(phase) = self.phases.get(self.phase) else {
+            return Err(EnvError::InvalidAction(format!("no phase {}", self.phase)));
+        };
+        let judge = DockingLabeller::new(phase.rules);
+        let (goal, collision) = (phase.goal_reward, phase.collision_reward);
         let mut t = self.env.step(action)?;
         if matches!(t.info.event, Event::Contact { .. }) {
-            t.reward = if judge.judge(&t.info).label == "docked" {
+            t.reward = if judge.judge(&t.info).label == DOCKED {
                 goal
             } else {
                 collision
@@ -109,8 +133,9 @@ impl Environment for DockingCurriculumEnv {
 
 impl Curriculum for DockingCurriculumEnv {
     fn set_phase(&mut self, phase: usize) {
-        if let Some((task, start)) = self.phases.get(phase) {
-            self.env.world_mut().set_task(task, start);
+        if let Some(p) = self.phases.get(phase) {
+            self.env.world_mut().set_task(&p.task, &p.start);
+            self.phase = phase;
         }
     }
 }

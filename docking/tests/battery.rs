@@ -107,3 +107,41 @@ fn a_policy_for_two_loops_is_refused_by_a_three_loop_bat() {
         1
     );
 }
+
+#[test]
+fn a_policy_of_the_right_loops_but_another_width_is_refused() {
+    use brooks_sen::network::Architecture;
+    use brooks_sen::network::Weights;
+    use brooks_sen::policy::{save, PolicyMeta};
+    let architecture = Architecture {
+        inputs: 100,
+        hidden: vec![8],
+        actions: 3,
+        dueling: false,
+    };
+    let weights = Weights::initial(&architecture, brooks::SeedTree::new(1));
+    let meta = PolicyMeta {
+        architecture,
+        actions: ["avoid", "search", "dock"].map(String::from).into(),
+        observation: serde_json::json!({}),
+        training_spec: String::new(),
+        seed: 1,
+        iterations: 0,
+        notes: Default::default(),
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("narrow.safetensors");
+    save(&path, &weights, &meta).unwrap();
+    let nectar = NectarBat::new().unwrap();
+    let spec = experiments::embedded("meadow").unwrap();
+    let sen = nectar.choose("sen", Some(&PolicySource::File(path))).unwrap();
+    let bank = BankSpec::Procedural.open(&nectar.catalog.classes, 1).unwrap();
+    let config = nectar.battery_config(&spec, 1, 1);
+    let err = nectar.battery(&spec, bank, &sen, &config).unwrap_err().to_string();
+    assert!(
+        err.contains("docking/specs/meadow.toml")
+            && err.contains("narrow.safetensors")
+            && err.contains("reads 100 features"),
+        "{err}"
+    );
+}
