@@ -109,21 +109,14 @@ pub fn run(args: &CompareArgs) -> Result<(), Box<dyn Error>> {
             shares.into_iter().map(|(name, share)| (name, json!(share))).collect();
         shares_by_arbiter.insert(choice.name().to_string(), shares.into());
     }
-    print!("{table}");
-    if let Some(path) = &args.out {
-        std::fs::write(path, &table).map_err(|e| format!("{}: {e}", path.display()))?;
-    }
-    if args.json {
-        println!(
-            "{}",
-            json!({
-                "experiment": spec.name,
-                "episodes": config.episodes,
-                "arbiters": all,
-                "loop_shares": shares_by_arbiter,
-            })
-        );
-    }
+    emit(args, &table, || {
+        json!({
+            "experiment": spec.name,
+            "episodes": config.episodes,
+            "arbiters": all,
+            "loop_shares": shares_by_arbiter,
+        })
+    })?;
     Ok(())
 }
 
@@ -228,16 +221,11 @@ fn docking(args: &CompareArgs, spec: &brooks_worlds::experiment::ExperimentSpec)
         table,
         "\n`≠ B`: the share of the steps this arbiter flew on which B would have chosen another loop (%)."
     );
-    print!("{table}");
-    if let Some(path) = &args.out {
-        std::fs::write(path, &table).map_err(|e| format!("{}: {e}", path.display()))?;
-    }
-    if args.json {
-        println!(
-            "{}",
-            json!({ "experiment": spec.name, "episodes": config.episodes, "arbiters": all })
-        );
-    }
+    emit(
+        args,
+        &table,
+        || json!({ "experiment": spec.name, "episodes": config.episodes, "arbiters": all }),
+    )?;
     Ok(())
 }
 
@@ -338,5 +326,17 @@ fn docking_figures(
             paper: Vec::new(),
         },
     )?;
+    Ok(())
+}
+
+/// Print the table, write it to `--out`, and print the JSON line of `--json`.
+fn emit(args: &CompareArgs, table: &str, json: impl FnOnce() -> serde_json::Value) -> Result<(), Box<dyn Error>> {
+    print!("{table}");
+    if let Some(path) = &args.out {
+        std::fs::write(path, table).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if args.json {
+        println!("{}", json());
+    }
     Ok(())
 }

@@ -215,7 +215,6 @@ impl NectarBat {
     /// fails before any run.
     pub fn choose(&self, name: &str, policy: Option<&PolicySource>) -> Result<ArbiterChoice, DockingError> {
         let origin = policy.map_or(DEFAULT_POLICY.to_string(), ToString::to_string);
-        let policy_origin = origin.clone();
         let policy = match (name, policy) {
             ("sen", Some(source)) => Some(Arc::new(Policy::load(source)?.sen)),
             ("sen", None) => Some(Arc::new(default_sen()?)),
@@ -224,7 +223,7 @@ impl NectarBat {
         let choice = ArbiterChoice {
             name: name.to_string(),
             policy,
-            origin: policy_origin,
+            origin,
         };
         self.arbiters
             .make(&choice.name, &choice.policy)
