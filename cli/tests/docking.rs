@@ -5,8 +5,15 @@ use std::process::Output;
 
 mod common;
 
+/// The binary without the disk cache of the bank: the cache would build all 21,840 cells of
+/// the flower for its snapshot (half a minute in a test build) and every later process would
+/// read the 1 GB snapshot back, where these short runs visit a few hundred cells lazily.
 fn brooks(args: &[&str]) -> Output {
-    common::brooks().args(args).output().expect("the brooks binary runs")
+    common::brooks()
+        .env("BROOKS_BANK_CACHE", "off")
+        .args(args)
+        .output()
+        .expect("the brooks binary runs")
 }
 
 /// `brooks compare SPEC --episodes N --arbiters ARBITERS` and `extra`.
@@ -118,13 +125,26 @@ fn train_writes_a_three_loop_policy_that_compare_flies() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let schedule = root().join("docking/specs/dock-train.toml");
+    // The committed schedule with a short warm-up and evaluation, so that a few hundred
+    // iterations train; the phase's experiment is named by its absolute path.
+    let meadow = root().join("docking/specs/meadow.toml");
+    let short = std::fs::read_to_string(&schedule)
+        .unwrap()
+        .replace("warmup_steps = 5000", "warmup_steps = 256")
+        .replace("every = 25000", "every = 200")
+        .replace("\nepisodes = 20", "\nepisodes = 2")
+        .replace("confirm_episodes = 20", "confirm_episodes = 2")
+        .replace("\"meadow.toml\"", &format!("{:?}", meadow.to_str().unwrap()));
+    assert!(short.contains("warmup_steps = 256") && short.contains(meadow.to_str().unwrap()));
+    let schedule = dir.path().join("dock-train-short.toml");
+    std::fs::write(&schedule, short).unwrap();
     let o = brooks(&[
         "train",
         schedule.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
         "--iterations",
-        "5200",
+        "400",
         "--quiet",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

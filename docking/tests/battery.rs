@@ -4,11 +4,35 @@
 use brooks_bat::{BankSpec, PolicySource};
 use brooks_docking::labeller::LABELS;
 use brooks_docking::{experiments, NectarBat};
+use brooks_worlds::echo_bank::procedural::ProceduralConfig;
+use brooks_worlds::echo_bank::EchoBank;
+use std::sync::{Arc, OnceLock};
+
+/// One nectar bat and one procedural bank (seed 1) for every test of this file.
+///
+/// The bank is opened without the disk cache: the cache would first build all 21,840 cells
+/// of the flower for its snapshot (half a minute in a test build), where these short
+/// batteries visit a few hundred of them lazily. The cache gives the same bits (tested in
+/// `brooks-bat`); here it would only cost time.
+fn shared() -> &'static (NectarBat, Arc<EchoBank>) {
+    static SHARED: OnceLock<(NectarBat, Arc<EchoBank>)> = OnceLock::new();
+    SHARED.get_or_init(|| {
+        let nectar = NectarBat::new().unwrap();
+        let classes = nectar.catalog.classes.clone();
+        let config = ProceduralConfig {
+            seed: 1,
+            ..ProceduralConfig::default()
+        };
+        let source = BankSpec::Procedural.source(&classes, config).unwrap();
+        let bank = Arc::new(EchoBank::new(classes, source));
+        (nectar, bank)
+    })
+}
 
 fn fly(name: &str, arbiter: &str, episodes: u64) -> brooks_docking::assembly::DockingReport {
-    let nectar = NectarBat::new().unwrap();
+    let (nectar, bank) = shared();
+    let bank = bank.clone();
     let spec = experiments::embedded(name).unwrap();
-    let bank = BankSpec::Procedural.open(&nectar.catalog.classes, 1).unwrap();
     let choice = nectar.choose(arbiter, None).unwrap();
     let config = nectar.battery_config(&spec, episodes, 3);
     nectar.battery(&spec, bank, &choice, &config).unwrap()
@@ -86,12 +110,14 @@ fn bad_input_names_the_file_the_key_and_the_reason() {
 
 #[test]
 fn a_policy_for_two_loops_is_refused_by_a_three_loop_bat() {
-    let nectar = NectarBat::new().unwrap();
+    let (nectar, bank) = shared();
     let spec = experiments::embedded("meadow").unwrap();
     let sen = nectar.choose("sen", Some(&PolicySource::Default)).unwrap();
-    let bank = BankSpec::Procedural.open(&nectar.catalog.classes, 1).unwrap();
     let config = nectar.battery_config(&spec, 1, 1);
-    let err = nectar.battery(&spec, bank, &sen, &config).unwrap_err().to_string();
+    let err = nectar
+        .battery(&spec, bank.clone(), &sen, &config)
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("docking/specs/meadow.toml")
             && err.contains("agent.loops")
@@ -101,9 +127,12 @@ fn a_policy_for_two_loops_is_refused_by_a_three_loop_bat() {
     );
     // Without a policy file, `sen` flies the committed three-loop network.
     let committed = nectar.choose("sen", None).unwrap();
-    let bank = BankSpec::Procedural.open(&nectar.catalog.classes, 1).unwrap();
     assert_eq!(
-        nectar.battery(&spec, bank, &committed, &config).unwrap().episodes.len(),
+        nectar
+            .battery(&spec, bank.clone(), &committed, &config)
+            .unwrap()
+            .episodes
+            .len(),
         1
     );
 }
@@ -132,12 +161,14 @@ fn a_policy_of_the_right_loops_but_another_width_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("narrow.safetensors");
     save(&path, &weights, &meta).unwrap();
-    let nectar = NectarBat::new().unwrap();
+    let (nectar, bank) = shared();
     let spec = experiments::embedded("meadow").unwrap();
     let sen = nectar.choose("sen", Some(&PolicySource::File(path))).unwrap();
-    let bank = BankSpec::Procedural.open(&nectar.catalog.classes, 1).unwrap();
     let config = nectar.battery_config(&spec, 1, 1);
-    let err = nectar.battery(&spec, bank, &sen, &config).unwrap_err().to_string();
+    let err = nectar
+        .battery(&spec, bank.clone(), &sen, &config)
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("docking/specs/meadow.toml")
             && err.contains("narrow.safetensors")
