@@ -19,6 +19,8 @@ pub type BoxedBehavior<F> = Box<dyn Behavior<F> + Send>;
 pub enum AssemblyError {
     #[error("an agent needs at least one loop")]
     NoLoops,
+    #[error("a batch of environments needs at least one environment")]
+    EmptyBatch,
     #[error("two loops are called `{0}`; loop names must be unique")]
     DuplicateLoop(String),
     #[error("arbiter `{arbiter}` cannot drive loops {loops:?}: {reason}")]
@@ -187,6 +189,18 @@ where
     /// the efference copy of the previous step, rule 2b).
     pub fn perceive(&mut self, stimulus: &S::Stimulus) {
         self.sensor.sense(stimulus, &mut self.percept);
+        self.extract_cues();
+    }
+
+    /// The percept to be written by a sensor outside the agent: a batch's
+    /// [`crate::BatchSensor`], which senses many agents' stimuli in one call. Follow it with
+    /// [`Agent::extract_cues`]; the two are [`Agent::perceive`].
+    pub(crate) fn percept_mut(&mut self) -> &mut S::Percept {
+        &mut self.percept
+    }
+
+    /// Rule 2 alone: the cue frame of the percept as it stands.
+    pub(crate) fn extract_cues(&mut self) {
         let mut ctx = CueContext {
             step: self.step,
             dt_s: self.dt_s,

@@ -28,6 +28,7 @@
 
 pub mod agent;
 pub mod arbiter;
+pub mod batch_env;
 pub mod battery;
 pub mod behavior;
 pub mod body;
@@ -55,6 +56,7 @@ pub use nalgebra;
 
 pub use agent::{Agent, AssemblyError, BoxedBehavior};
 pub use arbiter::{Arbiter, ArbiterInput, Choice, Decision, GroundTruth, Layered, Reasons, ScoreKind};
+pub use batch_env::{BatchError, BatchSelectionEnv};
 pub use behavior::{Behavior, BehaviorContext};
 pub use body::{Body, BodyModel, BodySpec, DifferentialDrive, Unicycle};
 pub use cue::{Cue, CueContext, CueExtractor, CueFrame, CueKind};
@@ -66,6 +68,6 @@ pub use percept::{BinauralEnvelope, Features};
 pub use pose::Pose;
 pub use registry::{Registry, RegistryError};
 pub use seed::{Rng, SeedTree};
-pub use selection_env::SelectionEnv;
-pub use sensor::Sensor;
+pub use selection_env::{SelectionEnv, Stepped};
+pub use sensor::{BatchSensor, Sensor};
 pub use trace::{JsonlTrace, NoTrace, TraceSink};

@@ -175,8 +175,22 @@ where
     fn advance<T>(
         &mut self,
         action: usize,
-        mut sink: Option<&mut T>,
+        sink: Option<&mut T>,
     ) -> Result<Transition<'_, S::Percept, E::Info>, EpisodeError>
+    where
+        T: TraceSink<S::Percept, X::Frame, E::Info>,
+    {
+        let outcome = self.act(action, sink)?;
+        // Rule 7: the next percept is sensed from the stimulus at the new pose.
+        self.agent.perceive(self.world.observation());
+        Ok(outcome.with_observation(self.agent.percept()))
+    }
+
+    /// A step up to its perception: the loop drives, the world moves, the step is recorded
+    /// and the episode's end decided. The caller senses the new stimulus next (rule 7), by
+    /// the agent's sensor ([`SelectionEnv::advance`]) or by a batch's
+    /// ([`crate::BatchSelectionEnv`]), so that both give the same bits.
+    pub(crate) fn act<T>(&mut self, action: usize, mut sink: Option<&mut T>) -> Result<Stepped<E::Info>, EpisodeError>
     where
         T: TraceSink<S::Percept, X::Frame, E::Info>,
     {
@@ -235,20 +249,48 @@ where
                 })?;
             }
         }
-        // Rule 7: the next percept is sensed from the stimulus at the new pose.
-        self.agent.perceive(self.world.observation());
-        Ok(Transition {
-            observation: self.agent.percept(),
+        Ok(Stepped {
             reward,
             terminated,
             truncated,
             info,
         })
     }
+
+    /// The world's stimulus and the agent's percept, for a batch's sensor to write.
+    pub(crate) fn stimulus_and_percept(&mut self) -> (&S::Stimulus, &mut S::Percept) {
+        (self.world.observation(), self.agent.percept_mut())
+    }
+
+    /// The cue frame of a percept a batch's sensor wrote (rule 2), ending rule 7.
+    pub(crate) fn extract_cues(&mut self) {
+        self.agent.extract_cues();
+    }
+}
+
+/// A step's result before its perception: a [`Transition`] without the observation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stepped<I> {
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    pub info: I,
+}
+
+impl<I> Stepped<I> {
+    fn with_observation<O: ?Sized>(self, observation: &O) -> Transition<'_, O, I> {
+        Transition {
+            observation,
+            reward: self.reward,
+            terminated: self.terminated,
+            truncated: self.truncated,
+            info: self.info,
+        }
+    }
 }
 
 /// An error of the untraced path: [`NoTrace`] never fails, so only the world's errors remain.
-fn env_error(e: EpisodeError) -> EnvError {
+pub(crate) fn env_error(e: EpisodeError) -> EnvError {
     match e {
         EpisodeError::Env(e) => e,
         other => EnvError::World(Box::new(other)),

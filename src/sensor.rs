@@ -65,3 +65,20 @@ pub trait Sensor {
     /// Called at the start of every episode.
     fn reset(&mut self) {}
 }
+
+/// A sensor that senses several stimuli in one call, faster than one at a time (the stimuli
+/// share SIMD lanes), with the same percepts bit for bit. [`crate::BatchSelectionEnv`] steps
+/// many environments through one.
+///
+/// Only for sensors whose percept depends on the stimulus alone: one instance senses the
+/// stimuli of many agents, so nothing may carry over from one call, or one episode, to the
+/// next.
+pub trait BatchSensor: Sensor {
+    /// How many stimuli a call gains from at most: callers group by it (a batch larger than
+    /// this is still sensed right, at no further gain).
+    fn batch_width(&self) -> usize;
+
+    /// Sense `stimuli[i]` into `percepts[i]` for every i, exactly as [`Sensor::sense`] would
+    /// one at a time. The two slices have the same length.
+    fn sense_batch(&mut self, stimuli: &[&Self::Stimulus], percepts: &mut [&mut Self::Percept]);
+}

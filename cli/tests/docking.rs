@@ -5,15 +5,8 @@ use std::process::Output;
 
 mod common;
 
-/// The binary without the disk cache of the bank: the cache would build all 21,840 cells of
-/// the flower for its snapshot (half a minute in a test build) and every later process would
-/// read the 1 GB snapshot back, where these short runs visit a few hundred cells lazily.
 fn brooks(args: &[&str]) -> Output {
-    common::brooks()
-        .env("BROOKS_BANK_CACHE", "off")
-        .args(args)
-        .output()
-        .expect("the brooks binary runs")
+    common::brooks().args(args).output().expect("the brooks binary runs")
 }
 
 /// `brooks compare SPEC --episodes N --arbiters ARBITERS` and `extra`.

@@ -141,11 +141,14 @@ impl FlowerModel {
     }
 }
 
+/// No [`ProceduralObject::cache_key`]: banks with flowers stay off the disk cache and build
+/// their cells lazily. The flower has 21,840 cells (10 distances × 91 azimuths × 24
+/// aspects); a snapshot must build all of them and comes to 1 GB per bank seed. Measured in
+/// a release build (`brooks compare docking/specs/meadow.toml --episodes 500 --arbiters
+/// subsumption`, AMD EPYC, 2 cores): 46 s with an empty cache (building the snapshot), 9.4 s
+/// with the snapshot, 14.9 s lazily without it; a test build took 38 s to build the snapshot
+/// where a short battery needs 0.8 s.
 impl ProceduralObject for FlowerModel {
-    fn cache_key(&self) -> Option<String> {
-        serde_json::to_string(self).ok().map(|p| format!("flower {p}"))
-    }
-
     fn reflections(&self, scene: &mut Scene<'_>) {
         let mut rng = scene.cell_rng(FLOWER);
         let jitter = self.timing_sd_samples * scene.normal(&mut rng);

@@ -4,27 +4,16 @@
 use brooks_bat::{BankSpec, PolicySource};
 use brooks_docking::labeller::LABELS;
 use brooks_docking::{experiments, NectarBat};
-use brooks_worlds::echo_bank::procedural::ProceduralConfig;
 use brooks_worlds::echo_bank::EchoBank;
 use std::sync::{Arc, OnceLock};
 
-/// One nectar bat and one procedural bank (seed 1) for every test of this file.
-///
-/// The bank is opened without the disk cache: the cache would first build all 21,840 cells
-/// of the flower for its snapshot (half a minute in a test build), where these short
-/// batteries visit a few hundred of them lazily. The cache gives the same bits (tested in
-/// `brooks-bat`); here it would only cost time.
+/// One nectar bat and one procedural bank (seed 1) for every test of this file, so that
+/// the cells one test builds lazily serve the others.
 fn shared() -> &'static (NectarBat, Arc<EchoBank>) {
     static SHARED: OnceLock<(NectarBat, Arc<EchoBank>)> = OnceLock::new();
     SHARED.get_or_init(|| {
         let nectar = NectarBat::new().unwrap();
-        let classes = nectar.catalog.classes.clone();
-        let config = ProceduralConfig {
-            seed: 1,
-            ..ProceduralConfig::default()
-        };
-        let source = BankSpec::Procedural.source(&classes, config).unwrap();
-        let bank = Arc::new(EchoBank::new(classes, source));
+        let bank = BankSpec::Procedural.open(&nectar.catalog.classes, 1).unwrap();
         (nectar, bank)
     })
 }

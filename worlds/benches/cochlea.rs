@@ -42,6 +42,20 @@ fn cochlea(c: &mut Criterion) {
     c.bench_function("cochlea both ears (50-bin percept)", |b| {
         b.iter(|| cochlea.sense(black_box(&wave), &mut percept));
     });
+    // Many recordings at once, lane-parallel: the time per call, divided by the group size
+    // gives the time per recording.
+    for n in [2usize, 4, 8] {
+        let waves: Vec<BinauralWaveform> = (0..n).map(|_| wave.clone()).collect();
+        let inputs: Vec<(&[f64], &[f64])> = waves.iter().map(|w| (&w.left[..], &w.right[..])).collect();
+        let mut buffers = vec![([0.0; 50], [0.0; 50]); n];
+        c.bench_function(&format!("cochlea raw envelopes, {n} recordings at once"), |b| {
+            b.iter(|| {
+                let mut outputs: Vec<(&mut [f64], &mut [f64])> =
+                    buffers.iter_mut().map(|(l, r)| (&mut l[..], &mut r[..])).collect();
+                cochlea.raw_envelopes(black_box(&inputs), &mut outputs);
+            });
+        });
+    }
     let mut w = wave.clone();
     c.bench_function("band-pass 2 both ears (6250 samples)", |b| {
         b.iter(|| band_pass2_both_ears(black_box(&mut w.left[..6250]), &mut w.right[..6250]));

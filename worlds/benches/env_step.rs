@@ -5,7 +5,7 @@
 #[path = "../tests/common/mod.rs"]
 mod common;
 
-use brooks::{BoxedBehavior, Environment, SeedTree, SelectionEnv, Sensor};
+use brooks::{BatchSelectionEnv, BoxedBehavior, Environment, SeedTree, SelectionEnv, Sensor};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
 use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_vr::EchoVr;
@@ -24,6 +24,9 @@ fn spec() -> ExperimentSpec {
 
 fn bench(c: &mut Criterion) {
     let bank = common::bank();
+    // Every cell rendered first (the lazy bank renders a cell the first time it is heard),
+    // so that every figure is the steady state.
+    bank.warm().expect("warm the bank");
     println!("hot kernels on {}", brooks::isa::selected());
     let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
     let world = common::echo_vr(&spec());
@@ -42,13 +45,57 @@ fn bench(c: &mut Criterion) {
             let _ = env.reset(episode);
         }
     };
-    // Warm the lazy bank: every cell the task can hear gets built once.
-    for _ in 0..20_000 {
+    // Warm the environment's buffers.
+    for _ in 0..2_000 {
         step(&mut env, &mut rng);
     }
     c.bench_function("training env step (random actions, resets included)", |b| {
         b.iter(|| step(&mut env, &mut rng))
     });
+
+    // The same steps in batches: per batch step, every environment steps once (divide by the
+    // batch size for the time per environment step).
+    for n in [4usize, 8] {
+        let envs = (0..n)
+            .map(|_| {
+                let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
+                SelectionEnv::new(
+                    common::echo_vr(&spec()),
+                    Cochlea::default(),
+                    EchoCueExtractor::default(),
+                    loops,
+                    0.02,
+                )
+                .expect("env")
+            })
+            .collect();
+        let mut batch = BatchSelectionEnv::new(envs, Cochlea::default()).expect("batch");
+        for i in 0..n {
+            batch.reset(i, i as u64).expect("reset");
+        }
+        let mut episodes = n as u64;
+        let mut actions = vec![0usize; n];
+        let mut step_batch = |batch: &mut BatchSelectionEnv<EchoVr, Cochlea, EchoCueExtractor>,
+                              rng: &mut brooks::Rng| {
+            actions.iter_mut().for_each(|a| *a = rng.gen_range(0..2usize));
+            let ended: Vec<usize> = match batch.step(&actions) {
+                Ok(results) => results
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, r)| r.terminated || r.truncated)
+                    .map(|(i, _)| i)
+                    .collect(),
+                Err(e) => vec![e.index],
+            };
+            for i in ended {
+                episodes += 1;
+                let _ = batch.reset(i, episodes);
+            }
+        };
+        c.bench_function(&format!("batch of {n} training envs, one step each"), |b| {
+            b.iter(|| step_batch(&mut batch, &mut rng))
+        });
+    }
 
     let mut synth = EchoSynth::new(
         bank,

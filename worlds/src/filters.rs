@@ -131,32 +131,40 @@ impl<const M: usize> Iir<M> {
         acc
     }
 
-    /// [`Iir::feedforward`] for a run of samples of both ears, interleaved ([L, R] per sample):
+    /// [`Iir::feedforward`] for a run of samples of `lanes` interleaved signals (`lanes`
+    /// values per sample: the two ears of one recording, or of several recordings at once):
     /// `x` holds the M − 1 samples before the run, then the run; `acc` gets one sum per
     /// value of the run. No sum depends on another, so this loop vectorises across time, which
     /// the recurrence cannot.
     #[inline(always)]
-    pub fn feedforward_interleaved(&self, x: &[f64], acc: &mut [f64]) {
-        let history = 2 * (M - 1);
+    pub fn feedforward_interleaved(&self, lanes: usize, x: &[f64], acc: &mut [f64]) {
+        let history = lanes * (M - 1);
         if x.len() < history {
             return;
         }
         let n = acc.len().min(x.len() - history);
         // Tap k reads x[n − k]: the run shifted back by k samples. Slices of equal length
         // let the loop run without bounds checks.
-        let lagged: [&[f64]; M] = std::array::from_fn(|k| &x[history - 2 * k..history - 2 * k + n]);
+        let lagged: [&[f64]; M] = std::array::from_fn(|k| &x[history - lanes * k..history - lanes * k + n]);
         for (j, a) in acc[..n].iter_mut().enumerate() {
             *a = self.feedforward(|k| lagged[k][j]);
         }
     }
 
-    /// The feedback half of one sample of both ears: y[n] = acc − Σ a_k·y[n−k] for
-    /// k = M − 1 down to 1, so that only the last FMA waits for y[n−1]. `y` holds y[n−1−k] at
-    /// index k and is shifted to take y[n].
+    /// The feedback half of one sample of both ears ([`Iir::feedback_lanes`] of two lanes).
     #[inline(always)]
     pub fn feedback_pair(&self, y: &mut [[f64; 2]; M], acc: [f64; 2]) -> [f64; 2] {
-        let mut out = [0.0; 2];
-        for lane in 0..2 {
+        self.feedback_lanes(y, acc)
+    }
+
+    /// The feedback half of one sample of `L` independent signals: y[n] = acc − Σ a_k·y[n−k]
+    /// for k = M − 1 down to 1, so that only the last FMA waits for y[n−1]. `y` holds
+    /// y[n−1−k] at index k and is shifted to take y[n]. Each lane is computed alone, by the
+    /// same operations whatever `L` is, so a lane's bits do not depend on its neighbours.
+    #[inline(always)]
+    pub fn feedback_lanes<const L: usize>(&self, y: &mut [[f64; L]; M], acc: [f64; L]) -> [f64; L] {
+        let mut out = [0.0; L];
+        for lane in 0..L {
             let mut acc = acc[lane];
             for k in (1..M - 1).rev() {
                 acc = (-self.a[k + 1]).mul_add(y[k][lane], acc);
@@ -212,7 +220,7 @@ mod tests {
         let mut x = vec![0.0; 2 * (M - 1)];
         x.extend(left.iter().zip(right).flat_map(|(l, r)| [*l, *r]));
         let mut acc = vec![0.0; 2 * left.len()];
-        filter.feedforward_interleaved(&x, &mut acc);
+        filter.feedforward_interleaved(2, &x, &mut acc);
         let mut y = [[0.0; 2]; M];
         acc.chunks_exact(2)
             .map(|a| filter.feedback_pair(&mut y, [a[0], a[1]]))
@@ -249,7 +257,7 @@ mod tests {
         );
         // Too short an input (less than the history) leaves the sums alone.
         let mut acc = [7.0; 4];
-        BANDPASS4_20_80K.feedforward_interleaved(&[1.0; 5], &mut acc);
+        BANDPASS4_20_80K.feedforward_interleaved(2, &[1.0; 5], &mut acc);
         assert_eq!(acc, [7.0; 4]);
     }
 

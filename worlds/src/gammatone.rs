@@ -104,9 +104,16 @@ impl Gammatone {
 
     /// The four one-pole sections 1/(1 − r z⁻¹) in cascade, one sample of the four lanes.
     #[inline(always)]
-    pub fn poles(&self, poles: &mut [[f64; 4]; 4], mut v: [f64; 4]) -> [f64; 4] {
+    pub fn poles(&self, poles: &mut [[f64; 4]; 4], v: [f64; 4]) -> [f64; 4] {
+        self.poles_lanes(poles, v)
+    }
+
+    /// [`Gammatone::poles`] over `G` lanes (re and im of each ear of one or several
+    /// recordings): each lane by the same operations, whatever `G` is.
+    #[inline(always)]
+    pub fn poles_lanes<const G: usize>(&self, poles: &mut [[f64; G]; 4], mut v: [f64; G]) -> [f64; G] {
         for stage in poles.iter_mut() {
-            for lane in 0..4 {
+            for lane in 0..G {
                 stage[lane] = self.r.mul_add(stage[lane], v[lane]);
                 v[lane] = stage[lane];
             }
@@ -153,29 +160,43 @@ impl Gammatone {
         demodulate(&self.phasor_at(n), x)
     }
 
-    /// The numerator and remodulation for a run starting at sample `start`: `v` holds the
-    /// cascade's output (four lanes per sample) for the 3 samples before the run, then the run;
-    /// `w` is scratch of four values per sample; `out` gets both ears interleaved. Two loops
-    /// across time over flat arrays (the numerator is the same for all four lanes), which
-    /// vectorise at full width.
+    /// Sample `n` of `G` / 2 signals demodulated (the first `G` / 2 values of `x`): lanes 2l
+    /// and 2l + 1 are the re and im of signal l, the `G` lanes that
+    /// [`Gammatone::poles_lanes`] takes. The products are those of
+    /// [`Gammatone::demodulate_at`] (all signals share sample n's phasor).
     #[inline(always)]
-    pub fn remodulate_run(&self, start: usize, v: &[f64], w: &mut [f64], out: &mut [f64]) {
-        let phasor = self.phasor.get(start..).unwrap_or(&[]).as_flattened();
-        let n = (out.len() / 2)
-            .min(v.len().saturating_sub(12) / 4)
-            .min(phasor.len() / 4)
-            .min(w.len() / 4);
+    pub fn demodulate_lanes<const G: usize>(&self, n: usize, x: &[f64]) -> [f64; G] {
+        let phasor = self.phasor_at(n);
+        let x = &x[..G / 2];
+        std::array::from_fn(|lane| x[lane / 2] * phasor[lane % 2])
+    }
+
+    /// The numerator and remodulation for a run starting at sample `start`, for `L`
+    /// interleaved signals (2·`L` cascade lanes per sample): `v` holds the cascade's output
+    /// for the 3 samples before the run, then the run; `w` is scratch of 2·`L` values per
+    /// sample; `out` gets the `L` signals interleaved. Two loops across time over flat arrays
+    /// (the numerator is the same for all lanes), which vectorise at full width.
+    #[inline(always)]
+    pub fn remodulate_run<const L: usize>(&self, start: usize, v: &[f64], w: &mut [f64], out: &mut [f64]) {
+        let width = 2 * L;
+        let phasor = self.phasor.get(start..).unwrap_or(&[]);
+        let n = (out.len() / L)
+            .min(v.len().saturating_sub(3 * width) / width)
+            .min(phasor.len())
+            .min(w.len() / width);
         // w[n] = r·v[n−1] + 4r²·v[n−2] + r³·v[n−3]; sample i of the run is sample i + 3 of v.
-        let (v3, v2, v1) = (&v[..4 * n], &v[4..4 * n + 4], &v[8..4 * n + 8]);
-        for (((w, v1), v2), v3) in w[..4 * n].iter_mut().zip(v1).zip(v2).zip(v3) {
+        let (v3, v2, v1) = (
+            &v[..width * n],
+            &v[width..width * n + width],
+            &v[2 * width..width * n + 2 * width],
+        );
+        for (((w, v1), v2), v3) in w[..width * n].iter_mut().zip(v1).zip(v2).zip(v3) {
             *w = self.numerator_lane(*v1, *v2, *v3);
         }
-        for ((o, w), p) in out[..2 * n]
-            .iter_mut()
-            .zip(w.chunks_exact(2))
-            .zip(phasor.chunks_exact(2))
-        {
-            *o = self.remodulate_ear([w[0], w[1]], [p[0], p[1]]);
+        for ((o, w), p) in out[..L * n].chunks_exact_mut(L).zip(w.chunks_exact(width)).zip(phasor) {
+            for (o, w) in o.iter_mut().zip(w.chunks_exact(2)) {
+                *o = self.remodulate_ear([w[0], w[1]], [p[0], p[1]]);
+            }
         }
     }
 }

@@ -3,7 +3,7 @@
 
 mod common;
 
-use brooks::{BoxedBehavior, Environment, SeedTree, SelectionEnv};
+use brooks::{BatchSelectionEnv, BoxedBehavior, Environment, SeedTree, SelectionEnv};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
 use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_vr::EchoVr;
@@ -77,4 +77,51 @@ fn a_warm_training_env_step_allocates_nothing() {
     let allocations = COUNT.with(Cell::get);
     assert!(resets > 0, "the watched steps include resets");
     assert_eq!(allocations, 0, "allocations in 3000 warm steps ({resets} resets)");
+}
+
+#[test]
+fn a_warm_batch_step_allocates_nothing() {
+    let spec = common::spec("foraging");
+    common::bank().warm().unwrap();
+    // Five environments: a lane group of four and one alone.
+    let envs = (0..5)
+        .map(|_| {
+            let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
+            let world = common::echo_vr(&spec);
+            SelectionEnv::new(world, Cochlea::default(), EchoCueExtractor::default(), loops, 0.02).unwrap()
+        })
+        .collect();
+    let mut batch = BatchSelectionEnv::new(envs, Cochlea::default()).unwrap();
+    let mut episode = 0u64;
+    for i in 0..batch.len() {
+        batch.reset(i, episode).unwrap();
+        episode += 1;
+    }
+    let mut rng = SeedTree::new(5).rng();
+    let mut actions = [0usize; 5];
+    let mut ended = [false; 5];
+    let mut run = |steps: usize, batch: &mut BatchSelectionEnv<EchoVr, Cochlea, EchoCueExtractor>| {
+        let mut resets = 0;
+        for _ in 0..steps {
+            actions.iter_mut().for_each(|a| *a = rng.gen_range(0..2usize));
+            for (end, r) in ended.iter_mut().zip(batch.step(&actions).unwrap()) {
+                *end = r.terminated || r.truncated;
+            }
+            for (i, end) in ended.iter().enumerate() {
+                if *end {
+                    batch.reset(i, episode).unwrap();
+                    episode += 1;
+                    resets += 1;
+                }
+            }
+        }
+        resets
+    };
+    run(1000, &mut batch);
+    WATCHED.with(|w| w.set(true));
+    let resets = run(1000, &mut batch);
+    WATCHED.with(|w| w.set(false));
+    let allocations = COUNT.with(Cell::get);
+    assert!(resets > 0, "the watched steps include resets");
+    assert_eq!(allocations, 0, "allocations in 1000 warm batch steps ({resets} resets)");
 }

@@ -1,0 +1,173 @@
+//! Many selection environments stepped together, their stimuli sensed in one call.
+//!
+//! In EchoVR most of a step is the cochlea, whose filters are chains of dependent operations
+//! that leave most of a core idle; the chains of other environments fill it. So a batch steps
+//! each of its environments up to its perception ([`SelectionEnv`]'s loop, world, record
+//! and episode end), then senses all their new stimuli with one [`BatchSensor`] call, then
+//! extracts each one's cues. Each environment's percepts, rewards, flags and infos are the
+//! bits the environment gives stepped alone (`worlds/tests/batch_env.rs`): the batch changes
+//! when things are computed, never what.
+//!
+//! Like Gymnasium's vector environments, the batch is driven from outside: one action per
+//! environment per step, and the caller resets an environment whose episode ended before
+//! stepping it again (the autoreset rule is the caller's, as the seeds are).
+
+use crate::agent::AssemblyError;
+use crate::cue::CueExtractor;
+use crate::env::{EnvError, Environment};
+use crate::motor::MotorCommand;
+use crate::selection_env::{SelectionEnv, Stepped};
+use crate::sensor::BatchSensor;
+use crate::trace::NoTrace;
+use smallvec::SmallVec;
+use thiserror::Error;
+
+/// The most stimuli one sensor call takes: the inline capacity of the lists handed to the
+/// sensor, so that a step allocates nothing.
+const MOST_PER_CALL: usize = 8;
+
+/// An environment of the batch refused a step (the others have stepped and sensed).
+#[derive(Debug, Error)]
+#[error("environment {index} of the batch: {source}")]
+pub struct BatchError {
+    pub index: usize,
+    #[source]
+    pub source: EnvError,
+}
+
+/// `N` selection environments and the sensor that senses for all of them.
+pub struct BatchSelectionEnv<E: Environment, S: BatchSensor, X: CueExtractor<S::Percept>> {
+    envs: Vec<SelectionEnv<E, S, X>>,
+    sensor: S,
+    /// The last step's results, and which environments it stepped (buffers kept from step
+    /// to step, so that stepping allocates nothing).
+    stepped: Vec<Stepped<E::Info>>,
+    acted: Vec<bool>,
+}
+
+impl<E, S, X> BatchSelectionEnv<E, S, X>
+where
+    S: BatchSensor,
+    X: CueExtractor<S::Percept>,
+    E: Environment<Action = MotorCommand, Observation = S::Stimulus>,
+{
+    /// The batch of `envs`, sensed by `sensor` (one like the environments' own: a
+    /// [`BatchSensor`] carries no state, so one instance serves them all).
+    pub fn new(envs: Vec<SelectionEnv<E, S, X>>, sensor: S) -> Result<Self, AssemblyError> {
+        if envs.is_empty() {
+            return Err(AssemblyError::EmptyBatch);
+        }
+        let (stepped, acted) = (Vec::with_capacity(envs.len()), Vec::with_capacity(envs.len()));
+        Ok(Self {
+            envs,
+            sensor,
+            stepped,
+            acted,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Never true: [`BatchSelectionEnv::new`] refuses an empty batch.
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    pub fn envs(&self) -> &[SelectionEnv<E, S, X>] {
+        &self.envs
+    }
+
+    /// Environment `index`, e.g. to read its observation or its world.
+    pub fn env(&self, index: usize) -> Option<&SelectionEnv<E, S, X>> {
+        self.envs.get(index)
+    }
+
+    /// Reset environment `index` with `seed` ([`Environment::reset`] of that environment:
+    /// resets are rare, so each senses its own).
+    pub fn reset(&mut self, index: usize, seed: u64) -> Result<(), BatchError> {
+        let env = self.envs.get_mut(index).ok_or_else(|| BatchError {
+            index,
+            source: EnvError::InvalidAction(format!("no environment {index}")),
+        })?;
+        env.reset(seed)
+            .map(|_| ())
+            .map_err(|source| BatchError { index, source })
+    }
+
+    /// Step every environment with its action (`actions[i]` for environment i) and return
+    /// what each step gave; the observations are read from [`BatchSelectionEnv::env`].
+    ///
+    /// On a refused step (an environment not reset, its episode over, a bad action, the
+    /// world's error) the other environments still step and sense, and the first refusal is
+    /// returned.
+    pub fn step(&mut self, actions: &[usize]) -> Result<&[Stepped<E::Info>], BatchError> {
+        if actions.len() != self.envs.len() {
+            return Err(BatchError {
+                index: actions.len().min(self.envs.len()),
+                source: EnvError::InvalidAction(format!(
+                    "{} actions for {} environments",
+                    actions.len(),
+                    self.envs.len()
+                )),
+            });
+        }
+        self.stepped.clear();
+        self.acted.clear();
+        let mut refused = None;
+        for (index, (env, action)) in self.envs.iter_mut().zip(actions).enumerate() {
+            match env.act::<NoTrace>(*action, None) {
+                Ok(stepped) => {
+                    self.stepped.push(stepped);
+                    self.acted.push(true);
+                }
+                Err(e) => {
+                    self.acted.push(false);
+                    refused.get_or_insert(BatchError {
+                        index,
+                        source: crate::selection_env::env_error(e),
+                    });
+                }
+            }
+        }
+        // Rule 7 for every environment that stepped: one sensor call per group.
+        let width = self.sensor.batch_width().clamp(1, MOST_PER_CALL);
+        let mut group: SmallVec<[&mut SelectionEnv<E, S, X>; MOST_PER_CALL]> = SmallVec::new();
+        let mut pending = self
+            .envs
+            .iter_mut()
+            .zip(&self.acted)
+            .filter(|(_, a)| **a)
+            .map(|(e, _)| e)
+            .peekable();
+        while pending.peek().is_some() {
+            group.extend(pending.by_ref().take(width));
+            sense_group(&mut self.sensor, &mut group);
+            for env in group.drain(..) {
+                env.extract_cues();
+            }
+        }
+        match refused {
+            Some(e) => Err(e),
+            None => Ok(&self.stepped),
+        }
+    }
+}
+
+/// One sensor call over the new stimuli of `group`, into their agents' percepts.
+fn sense_group<E, S, X>(sensor: &mut S, group: &mut [&mut SelectionEnv<E, S, X>])
+where
+    S: BatchSensor,
+    X: CueExtractor<S::Percept>,
+    E: Environment<Action = MotorCommand, Observation = S::Stimulus>,
+{
+    let mut stimuli: SmallVec<[&S::Stimulus; MOST_PER_CALL]> = SmallVec::new();
+    let mut percepts: SmallVec<[&mut S::Percept; MOST_PER_CALL]> = SmallVec::new();
+    for env in group.iter_mut() {
+        let (stimulus, percept) = env.stimulus_and_percept();
+        stimuli.push(stimulus);
+        percepts.push(percept);
+    }
+    sensor.sense_batch(&stimuli, &mut percepts);
+}

@@ -1,0 +1,109 @@
+//! A batch of EchoVR environments, sensed by one cochlea in SIMD lanes, gives each
+//! environment the bits it gets stepped alone: percepts, rewards, flags and infos, over
+//! hundreds of steps and resets, in every arena and with every class of the reference model.
+
+mod common;
+
+use brooks::{BatchSelectionEnv, BoxedBehavior, Environment, SeedTree, SelectionEnv};
+use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
+use brooks_worlds::cochlea::Cochlea;
+use brooks_worlds::echo_vr::EchoVr;
+use rand::Rng as _;
+
+type Env = SelectionEnv<EchoVr, Cochlea, EchoCueExtractor>;
+
+/// The box (foraging, box maze) and the donut arenas; poles as food and plants as walls and
+/// as the trap's target.
+const EXPERIMENTS: [&str; 4] = ["foraging", "donut-maze", "trap-box", "box-maze"];
+
+fn env(experiment: &str) -> Env {
+    let mut spec = common::spec(experiment);
+    // What the bat's assembly does: synthesise only the samples the cochlea reads.
+    spec.synthesis.samples = Cochlea::default().samples_read();
+    let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];
+    SelectionEnv::new(
+        common::echo_vr(&spec),
+        Cochlea::default(),
+        EchoCueExtractor::default(),
+        loops,
+        0.02,
+    )
+    .unwrap()
+    .with_rules(brooks::EpisodeRules::capped(120))
+    .unwrap()
+}
+
+fn bits(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|v| v.to_bits()).collect()
+}
+
+#[test]
+fn a_batch_gives_each_environment_the_bits_it_gets_alone() {
+    // Seven environments: a lane group of four, one of two and one alone.
+    let n = 7;
+    let mut alone: Vec<Env> = (0..n).map(|i| env(EXPERIMENTS[i % EXPERIMENTS.len()])).collect();
+    let together: Vec<Env> = (0..n).map(|i| env(EXPERIMENTS[i % EXPERIMENTS.len()])).collect();
+    let mut batch = BatchSelectionEnv::new(together, Cochlea::default()).unwrap();
+    let mut seeds: Vec<u64> = (0..n as u64).map(|i| 100 + i).collect();
+    for (i, env) in alone.iter_mut().enumerate() {
+        env.reset(seeds[i]).unwrap();
+        batch.reset(i, seeds[i]).unwrap();
+    }
+    let mut rng = SeedTree::new(9).rng();
+    let (mut resets, mut compared) = (0, 0);
+    for step in 0..400 {
+        let actions: Vec<usize> = (0..n).map(|_| rng.gen_range(0..2usize)).collect();
+        let results = batch.step(&actions).unwrap().to_vec();
+        for (i, env) in alone.iter_mut().enumerate() {
+            let t = env.step(&actions[i]).unwrap();
+            let r = &results[i];
+            assert_eq!(r.reward.to_bits(), t.reward.to_bits(), "env {i} step {step}: reward");
+            assert_eq!(
+                (r.terminated, r.truncated),
+                (t.terminated, t.truncated),
+                "env {i} step {step}"
+            );
+            assert_eq!(r.info, t.info, "env {i} step {step}: info");
+            let (ended, percept) = (t.terminated || t.truncated, t.observation.clone());
+            let mine = batch.env(i).unwrap().observation();
+            assert_eq!(bits(&mine.left), bits(&percept.left), "env {i} step {step}: left");
+            assert_eq!(bits(&mine.right), bits(&percept.right), "env {i} step {step}: right");
+            assert_eq!(
+                batch.env(i).unwrap().agent().cues(),
+                env.agent().cues(),
+                "env {i} step {step}"
+            );
+            compared += 1;
+            if ended {
+                seeds[i] += 1000;
+                env.reset(seeds[i]).unwrap();
+                batch.reset(i, seeds[i]).unwrap();
+                resets += 1;
+            }
+        }
+    }
+    assert_eq!(compared, 400 * n);
+    // 120-step caps at the latest: every environment was reset several times.
+    assert!(resets >= 3 * n, "{resets} resets");
+}
+
+#[test]
+fn a_batch_refuses_what_an_environment_refuses_and_the_others_go_on() {
+    let envs: Vec<Env> = (0..3).map(|_| env("box-maze")).collect();
+    let mut batch = BatchSelectionEnv::new(envs, Cochlea::default()).unwrap();
+    assert!(BatchSelectionEnv::new(Vec::<Env>::new(), Cochlea::default()).is_err());
+    batch.reset(0, 1).unwrap();
+    batch.reset(2, 3).unwrap();
+    // Environment 1 was never reset: refused, by index; the others stepped.
+    let before = batch.env(0).unwrap().observation().clone();
+    let err = batch.step(&[0, 0, 1]).unwrap_err();
+    assert_eq!(err.index, 1);
+    assert!(err.to_string().contains("environment 1"), "{err}");
+    assert_ne!(batch.env(0).unwrap().observation(), &before, "environment 0 stepped");
+    batch.reset(1, 2).unwrap();
+    assert!(batch.step(&[0, 0]).unwrap_err().to_string().contains("2 actions for 3"));
+    let err = batch.step(&[0, 5, 0]).unwrap_err();
+    assert_eq!(err.index, 1);
+    assert!(batch.reset(3, 1).is_err());
+    assert_eq!(batch.step(&[1, 1, 1]).unwrap().len(), 3);
+}
