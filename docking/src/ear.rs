@@ -3,10 +3,11 @@
 //! the same recording each call.
 
 use crate::spectrum::{OnsetSpectrum, SpectralStage};
-use brooks::{BinauralEnvelope, Features, Sensor};
+use brooks::{BatchSensor, BinauralEnvelope, Features, Sensor};
 use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::waveform::BinauralWaveform;
 use serde::{Deserialize, Serialize};
+use smallvec::SmallVec;
 
 /// What the ear hears in one call.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -51,6 +52,16 @@ pub struct DockingEar {
 }
 
 impl DockingEar {
+    /// The spectral stage on the samples the ear reads.
+    fn analyse(&mut self, stimulus: &BinauralWaveform, spectrum: &mut OnsetSpectrum) {
+        let n = self.samples_read();
+        let (left, right) = (
+            &stimulus.left[..n.min(stimulus.left.len())],
+            &stimulus.right[..n.min(stimulus.right.len())],
+        );
+        self.spectral.analyse(left, right, spectrum);
+    }
+
     /// The samples of a recording this ear reads: the cochlea's (the spectral window of the
     /// last echo it can hear ends inside them).
     pub fn samples_read(&self) -> usize {
@@ -74,15 +85,33 @@ impl Sensor for DockingEar {
 
     fn sense(&mut self, stimulus: &BinauralWaveform, percept: &mut DockingPercept) {
         self.cochlea.sense(stimulus, &mut percept.envelope);
-        let n = self.samples_read();
-        let (left, right) = (
-            &stimulus.left[..n.min(stimulus.left.len())],
-            &stimulus.right[..n.min(stimulus.right.len())],
-        );
-        self.spectral.analyse(left, right, &mut percept.spectrum);
+        self.analyse(stimulus, &mut percept.spectrum);
     }
 
     fn reset(&mut self) {
         self.cochlea.reset();
+    }
+}
+
+/// Many recordings at once: the cochlea senses them in its SIMD lanes, then the spectral
+/// stage analyses each in turn. Neither keeps anything from call to call but its working
+/// buffers, so one ear serves a whole batch, with the percepts of one call per recording.
+impl BatchSensor for DockingEar {
+    fn batch_width(&self) -> usize {
+        self.cochlea.batch_width()
+    }
+
+    fn sense_batch(&mut self, stimuli: &[&BinauralWaveform], percepts: &mut [&mut DockingPercept]) {
+        // Groups of at most `GROUP`, so that the list of envelopes lives on the stack.
+        const GROUP: usize = 8;
+        for (stimuli, percepts) in stimuli.chunks(GROUP).zip(percepts.chunks_mut(GROUP)) {
+            let mut envelopes: SmallVec<[&mut BinauralEnvelope; GROUP]> =
+                percepts.iter_mut().map(|p| &mut p.envelope).collect();
+            self.cochlea.sense_batch(stimuli, &mut envelopes);
+            drop(envelopes);
+            for (stimulus, percept) in stimuli.iter().zip(percepts.iter_mut()) {
+                self.analyse(stimulus, &mut percept.spectrum);
+            }
+        }
     }
 }
