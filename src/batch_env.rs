@@ -18,7 +18,6 @@ use crate::env::{EnvError, Environment};
 use crate::motor::MotorCommand;
 use crate::selection_env::{SelectionEnv, Stepped};
 use crate::sensor::BatchSensor;
-use crate::trace::NoTrace;
 use smallvec::SmallVec;
 use thiserror::Error;
 
@@ -117,40 +116,49 @@ where
         self.acted.clear();
         let mut refused = None;
         for (index, (env, action)) in self.envs.iter_mut().zip(actions).enumerate() {
-            match env.act::<NoTrace>(*action, None) {
+            match env.act(*action) {
                 Ok(stepped) => {
                     self.stepped.push(stepped);
                     self.acted.push(true);
                 }
-                Err(e) => {
+                Err(source) => {
                     self.acted.push(false);
-                    refused.get_or_insert(BatchError {
-                        index,
-                        source: crate::selection_env::env_error(e),
-                    });
+                    refused.get_or_insert(BatchError { index, source });
                 }
             }
         }
-        // Rule 7 for every environment that stepped: one sensor call per group.
-        let width = self.sensor.batch_width().clamp(1, MOST_PER_CALL);
-        let mut group: SmallVec<[&mut SelectionEnv<E, S, X>; MOST_PER_CALL]> = SmallVec::new();
-        let mut pending = self
+        let acted = self
             .envs
             .iter_mut()
             .zip(&self.acted)
             .filter(|(_, a)| **a)
-            .map(|(e, _)| e)
-            .peekable();
-        while pending.peek().is_some() {
-            group.extend(pending.by_ref().take(width));
-            sense_group(&mut self.sensor, &mut group);
-            for env in group.drain(..) {
-                env.extract_cues();
-            }
-        }
+            .map(|(e, _)| e);
+        perceive_all(&mut self.sensor, acted);
         match refused {
             Some(e) => Err(e),
             None => Ok(&self.stepped),
+        }
+    }
+}
+
+/// Rule 7 for many environments that have acted ([`SelectionEnv::act`]): their new stimuli
+/// sensed by `sensor`, one call per group of its [`BatchSensor::batch_width`], then each
+/// one's cues. Each gets the percept and cues its own sensor would give it
+/// ([`SelectionEnv::perceive`]). Environments that wait for no percept are left alone.
+pub fn perceive_all<'a, E, S, X>(sensor: &mut S, envs: impl IntoIterator<Item = &'a mut SelectionEnv<E, S, X>>)
+where
+    S: BatchSensor + 'a,
+    X: CueExtractor<S::Percept> + 'a,
+    E: Environment<Action = MotorCommand, Observation = S::Stimulus> + 'a,
+{
+    let width = sensor.batch_width().clamp(1, MOST_PER_CALL);
+    let mut group: SmallVec<[&mut SelectionEnv<E, S, X>; MOST_PER_CALL]> = SmallVec::new();
+    let mut pending = envs.into_iter().filter(|e| e.awaits_percept()).peekable();
+    while pending.peek().is_some() {
+        group.extend(pending.by_ref().take(width));
+        sense_group(sensor, &mut group);
+        for env in group.drain(..) {
+            env.extract_cues();
         }
     }
 }

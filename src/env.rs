@@ -27,6 +27,8 @@ pub enum EnvError {
     EpisodeOver,
     #[error("invalid action: {0}")]
     InvalidAction(String),
+    #[error("step() called before the last step's stimulus was sensed (perceive it first)")]
+    NotPerceived,
     #[error(transparent)]
     World(Box<dyn std::error::Error + Send + Sync>),
 }

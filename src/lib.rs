@@ -56,7 +56,7 @@ pub use nalgebra;
 
 pub use agent::{Agent, AssemblyError, BoxedBehavior};
 pub use arbiter::{Arbiter, ArbiterInput, Choice, Decision, GroundTruth, Layered, Reasons, ScoreKind};
-pub use batch_env::{BatchError, BatchSelectionEnv};
+pub use batch_env::{perceive_all, BatchError, BatchSelectionEnv};
 pub use behavior::{Behavior, BehaviorContext};
 pub use body::{Body, BodyModel, BodySpec, DifferentialDrive, Unicycle};
 pub use cue::{Cue, CueContext, CueExtractor, CueFrame, CueKind};

@@ -46,6 +46,9 @@ pub struct SelectionEnv<E, S: Sensor, X: CueExtractor<S::Percept>> {
     /// (rule 8b). The default has no cap.
     rules: EpisodeRules,
     state: State,
+    /// A step acted ([`SelectionEnv::act`]) and its stimulus not yet sensed: the next step
+    /// waits for [`SelectionEnv::perceive`] or [`crate::batch_env::perceive_all`].
+    awaiting_percept: bool,
     /// The running episode's index (for trace records), steps and return.
     episode: u64,
     steps: u64,
@@ -77,6 +80,7 @@ where
             agent: Agent::new(sensor, cues, loops, ExternalChoice, dt_s)?,
             rules: EpisodeRules::default(),
             state: State::Fresh,
+            awaiting_percept: false,
             episode: 0,
             steps: 0,
             total_reward: 0.0,
@@ -153,6 +157,7 @@ where
         self.agent.reset(agent_seed, self.world.reference_observation());
         self.agent.perceive(self.world.observation());
         self.state = State::Running;
+        self.awaiting_percept = false;
         (self.episode, self.steps, self.total_reward) = (episode, 0, 0.0);
         Ok((self.agent.percept(), info))
     }
@@ -180,20 +185,42 @@ where
     where
         T: TraceSink<S::Percept, X::Frame, E::Info>,
     {
-        let outcome = self.act(action, sink)?;
-        // Rule 7: the next percept is sensed from the stimulus at the new pose.
-        self.agent.perceive(self.world.observation());
+        let outcome = self.act_with(action, sink)?;
+        self.perceive();
         Ok(outcome.with_observation(self.agent.percept()))
     }
 
     /// A step up to its perception: the loop drives, the world moves, the step is recorded
-    /// and the episode's end decided. The caller senses the new stimulus next (rule 7), by
-    /// the agent's sensor ([`SelectionEnv::advance`]) or by a batch's
-    /// ([`crate::BatchSelectionEnv`]), so that both give the same bits.
-    pub(crate) fn act<T>(&mut self, action: usize, mut sink: Option<&mut T>) -> Result<Stepped<E::Info>, EpisodeError>
+    /// and the episode's end decided. Sense the new stimulus next (rule 7), with
+    /// [`SelectionEnv::perceive`] or, for many environments in one sensor call,
+    /// [`crate::batch_env::perceive_all`]; both give the bits of [`Environment::step`],
+    /// which is the two in a row. The next step is refused until then.
+    pub fn act(&mut self, action: usize) -> Result<Stepped<E::Info>, EnvError> {
+        self.act_with::<NoTrace>(action, None).map_err(env_error)
+    }
+
+    /// [`SelectionEnv::act`], recording the step to `sink` as [`SelectionEnv::step_traced`]
+    /// does.
+    pub fn act_traced<T>(&mut self, action: usize, sink: &mut T) -> Result<Stepped<E::Info>, EpisodeError>
     where
         T: TraceSink<S::Percept, X::Frame, E::Info>,
     {
+        self.act_with(action, Some(sink))
+    }
+
+    /// Rule 7 by the agent's own sensor: the percept of the stimulus at the new pose.
+    pub fn perceive(&mut self) {
+        self.agent.perceive(self.world.observation());
+        self.awaiting_percept = false;
+    }
+
+    fn act_with<T>(&mut self, action: usize, mut sink: Option<&mut T>) -> Result<Stepped<E::Info>, EpisodeError>
+    where
+        T: TraceSink<S::Percept, X::Frame, E::Info>,
+    {
+        if self.awaiting_percept {
+            return Err(EnvError::NotPerceived.into());
+        }
         match self.state {
             State::Fresh => return Err(EnvError::NotReset.into()),
             State::Over => return Err(EnvError::EpisodeOver.into()),
@@ -249,6 +276,7 @@ where
                 })?;
             }
         }
+        self.awaiting_percept = true;
         Ok(Stepped {
             reward,
             terminated,
@@ -265,6 +293,12 @@ where
     /// The cue frame of a percept a batch's sensor wrote (rule 2), ending rule 7.
     pub(crate) fn extract_cues(&mut self) {
         self.agent.extract_cues();
+        self.awaiting_percept = false;
+    }
+
+    /// Whether the last step acted and still waits for its perception.
+    pub fn awaits_percept(&self) -> bool {
+        self.awaiting_percept
     }
 }
 
@@ -290,7 +324,7 @@ impl<I> Stepped<I> {
 }
 
 /// An error of the untraced path: [`NoTrace`] never fails, so only the world's errors remain.
-pub(crate) fn env_error(e: EpisodeError) -> EnvError {
+fn env_error(e: EpisodeError) -> EnvError {
     match e {
         EpisodeError::Env(e) => e,
         other => EnvError::World(Box::new(other)),

@@ -17,6 +17,7 @@ use brooks::spec::StartSpec;
 use brooks::trace::{EpisodeEnd, EpisodeHeader, StepRecord, TraceError, TraceSink};
 use brooks::{BinauralEnvelope, EnvError, EpisodeError, EpisodeRules, EpisodeSummary, Features};
 use brooks_behaviors::EchoCues;
+use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoInfo;
 use brooks_worlds::experiment::{ExperimentSpec, Task};
@@ -231,6 +232,15 @@ impl ExperimentEnv {
 
     /// Let loop `action` drive for one step.
     pub fn step(&mut self, action: usize) -> Result<StepResult, SelectionError> {
+        let result = self.act(action)?;
+        self.env.perceive();
+        Ok(result)
+    }
+
+    /// [`ExperimentEnv::step`] up to its perception: the next observation is sensed by
+    /// [`ExperimentEnv::perceive_all`], for many environments in one call of the cochlea
+    /// (the same bits as [`ExperimentEnv::step`]). The next step is refused until then.
+    pub fn act(&mut self, action: usize) -> Result<StepResult, SelectionError> {
         let loops = self.loop_names.len();
         if action >= loops {
             return Err(SelectionError::InvalidAction {
@@ -244,7 +254,7 @@ impl ExperimentEnv {
             labeller: &mut phase.labeller,
             end: &mut self.end,
         };
-        let t = self.env.step_traced(action, &mut recorder)?;
+        let t = self.env.act_traced(action, &mut recorder)?;
         let (reward, terminated, truncated, info) = (t.reward, t.terminated, t.truncated, t.info);
         let label = match self.end.take() {
             Some(end) => {
@@ -272,6 +282,14 @@ impl ExperimentEnv {
             driver: action,
             label,
         })
+    }
+}
+
+impl ExperimentEnv {
+    /// Sense the new stimuli of every environment that has acted ([`ExperimentEnv::act`]), up
+    /// to four recordings at a time in the SIMD lanes of `cochlea` ([`brooks::perceive_all`]).
+    pub fn perceive_all<'a>(cochlea: &mut Cochlea, envs: impl IntoIterator<Item = &'a mut ExperimentEnv>) {
+        brooks::perceive_all(cochlea, envs.into_iter().map(|e| &mut e.env));
     }
 }
 

@@ -103,9 +103,21 @@ impl Slot {
 
     pub fn step(&mut self, action: usize) -> Result<StepResult, SelectionError> {
         let r = self.env.step(action)?;
+        self.count(&r);
+        Ok(r)
+    }
+
+    /// [`Slot::step`] up to its perception ([`ExperimentEnv::act`]): the vector env senses
+    /// its slots' stimuli together ([`ExperimentEnv::perceive_all`]).
+    pub fn act(&mut self, action: usize) -> Result<StepResult, SelectionError> {
+        let r = self.env.act(action)?;
+        self.count(&r);
+        Ok(r)
+    }
+
+    fn count(&mut self, r: &StepResult) {
         self.episode_return += r.reward;
         self.episode_length += 1;
-        Ok(r)
     }
 }
 

@@ -5,12 +5,16 @@
 //! resets continue its own seed stream ([`crate::env::stream_seed`]).
 //!
 //! The environments are split into one run per thread ([`crate::crew`]): the caller steps the
-//! first run, a worker each of the others, always the same one.
+//! first run, a worker each of the others, always the same one. Within a run, the
+//! environments act, then one cochlea senses all their stimuli, up to four in its SIMD lanes
+//! ([`brooks_bat::selection::ExperimentEnv::perceive_all`]): the observations of single
+//! environments, sooner.
 
 use crate::crew::{Crew, Job};
 use crate::env::{self, action_of, InfoRow, Slot, OBSERVATION_LEN};
 use crate::errors::{self, guarded};
-use brooks_bat::selection::{SelectionError, StepResult};
+use brooks_bat::selection::{ExperimentEnv, SelectionError, StepResult};
+use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_vr::EchoInfo;
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -33,6 +37,9 @@ struct Chunk {
     /// The observations, row by row, copied out under the GIL.
     observations: Vec<f32>,
     outcomes: Vec<Option<Outcome>>,
+    /// Senses the run's new stimuli together, up to four recordings in its SIMD lanes: the
+    /// same observations as each environment's own cochlea (`worlds/tests/batch_env.rs`).
+    cochlea: Cochlea,
 }
 
 impl Chunk {
@@ -42,6 +49,7 @@ impl Chunk {
             ended: vec![false; n],
             observations: vec![0.0; n * OBSERVATION_LEN],
             outcomes: (0..n).map(|_| None).collect(),
+            cochlea: Cochlea::default(),
             slots,
         }
     }
@@ -57,22 +65,22 @@ impl Chunk {
     }
 
     fn step(&mut self, actions: &[usize]) -> Result<(), SelectionError> {
-        let rows = self.observations.chunks_mut(OBSERVATION_LEN);
-        let each = self
-            .slots
-            .iter_mut()
-            .zip(rows)
-            .zip(&mut self.outcomes)
-            .zip(&mut self.ended);
-        for ((((slot, row), outcome), ended), action) in each.zip(actions) {
+        // Each environment acts (or resets, after an end); then the stimuli of those that
+        // acted are sensed together; then the observations are copied out.
+        let each = self.slots.iter_mut().zip(&mut self.outcomes).zip(&mut self.ended);
+        for (((slot, outcome), ended), action) in each.zip(actions) {
             *outcome = Some(if *ended {
                 *ended = false;
                 Outcome::Reset(slot.reset(None)?)
             } else {
-                let r = slot.step(*action)?;
+                let r = slot.act(*action)?;
                 *ended = r.terminated || r.truncated;
                 Outcome::Step(r)
             });
+        }
+        ExperimentEnv::perceive_all(&mut self.cochlea, self.slots.iter_mut().map(|s| &mut s.env));
+        let rows = self.observations.chunks_mut(OBSERVATION_LEN);
+        for (slot, row) in self.slots.iter().zip(rows) {
             slot.env.write_observation(row)?;
         }
         Ok(())

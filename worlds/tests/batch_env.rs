@@ -107,3 +107,22 @@ fn a_batch_refuses_what_an_environment_refuses_and_the_others_go_on() {
     assert!(batch.reset(3, 1).is_err());
     assert_eq!(batch.step(&[1, 1, 1]).unwrap().len(), 3);
 }
+
+#[test]
+fn an_environment_that_acted_waits_for_its_percept() {
+    let mut twin = env("box-maze");
+    let mut env = env("box-maze");
+    env.reset(4).unwrap();
+    twin.reset(4).unwrap();
+    env.act(1).unwrap();
+    assert!(env.awaits_percept());
+    assert!(matches!(env.act(1), Err(brooks::EnvError::NotPerceived)));
+    assert!(matches!(env.step(&1), Err(brooks::EnvError::NotPerceived)));
+    // Perceived by a batch's sensor: the bits of a whole step.
+    brooks::perceive_all(&mut Cochlea::default(), [&mut env]);
+    assert!(!env.awaits_percept());
+    let t = twin.step(&1).unwrap();
+    assert_eq!(bits(&env.observation().left), bits(&t.observation.left));
+    assert_eq!(env.agent().cues(), twin.agent().cues());
+    assert!(env.step(&0).is_ok());
+}
