@@ -5,7 +5,7 @@
 //! An [`ExperimentEnv`] is the [`TrainingEnv`] of one experiment — or of the training
 //! curriculum's phases — with the experiment's own episode rules (its step cap and loop
 //! endings) and its protocol's labeller fed the same records as in a battery
-//! ([`brooks::SelectionEnv::step_traced`]). So `reset(seed)` and a sequence of choices give
+//! ([`brooks::SelectionEnv::act_traced`]). So `reset(seed)` and a sequence of choices give
 //! the episode `brooks run` flies for a trace header's seed with the same choices, value for
 //! value (`bat/tests/selection_env.rs`).
 

@@ -153,9 +153,10 @@ impl Cochlea {
     /// in its own SIMD lane: the recurrences of one recording are chains of dependent FMAs
     /// that leave most of the machine idle, and those of other recordings fill it. Each lane
     /// is computed by the operations of the single recording, in the same order, so the bits
-    /// are the same; only the speed depends on the group (4, 2 or 1 at a time). Groups of
-    /// eight were slower than two groups of four (`cargo bench -p brooks-worlds --bench
-    /// cochlea`): their working buffers outgrow the L1 cache.
+    /// are the same; only the speed depends on the group (4, 2 or 1 at a time). A kernel of
+    /// eight was slower than two groups of four (`cargo bench -p brooks-worlds --bench
+    /// cochlea`, before the recurrences got passes of their own), and on AVX2 a group of four
+    /// is no faster per recording than two of two: the passes' chunks are a register wide.
     pub fn raw_envelopes(&mut self, recordings: &[(&[f64], &[f64])], outputs: &mut [(&mut [f64], &mut [f64])]) {
         let n = recordings.len().min(outputs.len());
         let wanted = outputs[..n]
