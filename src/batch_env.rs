@@ -38,10 +38,8 @@ pub struct BatchError {
 pub struct BatchSelectionEnv<E: Environment, S: BatchSensor, X: CueExtractor<S::Percept>> {
     envs: Vec<SelectionEnv<E, S, X>>,
     sensor: S,
-    /// The last step's results, and which environments it stepped (buffers kept from step
-    /// to step, so that stepping allocates nothing).
+    /// The last step's results (kept from step to step, so that stepping allocates nothing).
     stepped: Vec<Stepped<E::Info>>,
-    acted: Vec<bool>,
 }
 
 impl<E, S, X> BatchSelectionEnv<E, S, X>
@@ -56,13 +54,8 @@ where
         if envs.is_empty() {
             return Err(AssemblyError::EmptyBatch);
         }
-        let (stepped, acted) = (Vec::with_capacity(envs.len()), Vec::with_capacity(envs.len()));
-        Ok(Self {
-            envs,
-            sensor,
-            stepped,
-            acted,
-        })
+        let stepped = Vec::with_capacity(envs.len());
+        Ok(Self { envs, sensor, stepped })
     }
 
     pub fn len(&self) -> usize {
@@ -113,27 +106,17 @@ where
             });
         }
         self.stepped.clear();
-        self.acted.clear();
         let mut refused = None;
         for (index, (env, action)) in self.envs.iter_mut().zip(actions).enumerate() {
             match env.act(*action) {
-                Ok(stepped) => {
-                    self.stepped.push(stepped);
-                    self.acted.push(true);
-                }
+                Ok(stepped) => self.stepped.push(stepped),
                 Err(source) => {
-                    self.acted.push(false);
                     refused.get_or_insert(BatchError { index, source });
                 }
             }
         }
-        let acted = self
-            .envs
-            .iter_mut()
-            .zip(&self.acted)
-            .filter(|(_, a)| **a)
-            .map(|(e, _)| e);
-        perceive_all(&mut self.sensor, acted);
+        // Those that refused wait for no percept, and `perceive_all` passes them by.
+        perceive_all(&mut self.sensor, self.envs.iter_mut());
         match refused {
             Some(e) => Err(e),
             None => Ok(&self.stepped),

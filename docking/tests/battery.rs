@@ -97,16 +97,19 @@ fn bad_input_names_the_file_the_key_and_the_reason() {
     assert!(err.contains("agent.cues"), "{err}");
 }
 
-#[test]
-fn a_policy_for_two_loops_is_refused_by_a_three_loop_bat() {
+/// One meadow episode under `sen` flying `policy` (the committed one for `None`).
+fn meadow_under_sen(policy: Option<&PolicySource>) -> Result<usize, String> {
     let (nectar, bank) = shared();
     let spec = experiments::embedded("meadow").unwrap();
-    let sen = nectar.choose("sen", Some(&PolicySource::Default)).unwrap();
+    let sen = nectar.choose("sen", policy).map_err(|e| e.to_string())?;
     let config = nectar.battery_config(&spec, 1, 1);
-    let err = nectar
-        .battery(&spec, bank.clone(), &sen, &config)
-        .unwrap_err()
-        .to_string();
+    let report = nectar.battery(&spec, bank.clone(), &sen, &config);
+    report.map(|r| r.episodes.len()).map_err(|e| e.to_string())
+}
+
+#[test]
+fn a_policy_for_two_loops_is_refused_by_a_three_loop_bat() {
+    let err = meadow_under_sen(Some(&PolicySource::Default)).unwrap_err();
     assert!(
         err.contains("docking/specs/meadow.toml")
             && err.contains("agent.loops")
@@ -115,15 +118,7 @@ fn a_policy_for_two_loops_is_refused_by_a_three_loop_bat() {
         "{err}"
     );
     // Without a policy file, `sen` flies the committed three-loop network.
-    let committed = nectar.choose("sen", None).unwrap();
-    assert_eq!(
-        nectar
-            .battery(&spec, bank.clone(), &committed, &config)
-            .unwrap()
-            .episodes
-            .len(),
-        1
-    );
+    assert_eq!(meadow_under_sen(None), Ok(1));
 }
 
 #[test]
@@ -150,14 +145,7 @@ fn a_policy_of_the_right_loops_but_another_width_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("narrow.safetensors");
     save(&path, &weights, &meta).unwrap();
-    let (nectar, bank) = shared();
-    let spec = experiments::embedded("meadow").unwrap();
-    let sen = nectar.choose("sen", Some(&PolicySource::File(path))).unwrap();
-    let config = nectar.battery_config(&spec, 1, 1);
-    let err = nectar
-        .battery(&spec, bank.clone(), &sen, &config)
-        .unwrap_err()
-        .to_string();
+    let err = meadow_under_sen(Some(&PolicySource::File(path))).unwrap_err();
     assert!(
         err.contains("docking/specs/meadow.toml")
             && err.contains("narrow.safetensors")

@@ -1,13 +1,18 @@
 //! Contract checks for user-written behaviors, arbiters and environments.
 
 use crate::arbiter::{Arbiter, ArbiterInput, Choice, Layered};
+use crate::batch_env::BatchSelectionEnv;
 use crate::behavior::{Behavior, BehaviorContext};
+use crate::cue::CueExtractor;
 use crate::env::{EnvError, Environment};
 use crate::lifecycle::LoopStatus;
 use crate::motor::MotorCommand;
 use crate::seed::SeedTree;
+use crate::selection_env::SelectionEnv;
+use crate::sensor::BatchSensor;
 use proptest::strategy::Strategy;
 use proptest::test_runner::{Config, TestCaseError, TestError, TestRunner};
+use rand::Rng as _;
 use serde::Serialize;
 use std::borrow::Cow;
 use std::fmt::Debug;
@@ -340,4 +345,98 @@ where
         }
     }
     Ok(out)
+}
+
+/// A batch's contract ([`BatchSensor`], [`BatchSelectionEnv`]): environment i of `batch`
+/// gets, step after step, the percept, cues, reward, flags and info that `alone[i]` gets
+/// stepped alone with the same seeds and actions. The actions are random loops drawn from
+/// `seed`, and every episode's end is followed by a reset with the next seed of that
+/// environment's stream. Values are compared as their exact bits (JSON with round-trip
+/// floats, so −0 and 0 differ). `alone[i]` must be built like the batch's environment i.
+/// Returns the number of resets, so that a test can say its episodes ended.
+pub fn check_batch<E, S, X>(
+    alone: &mut [SelectionEnv<E, S, X>],
+    batch: &mut BatchSelectionEnv<E, S, X>,
+    steps: usize,
+    seed: u64,
+) -> Result<usize, ContractViolation>
+where
+    S: BatchSensor,
+    S::Percept: Serialize,
+    X: CueExtractor<S::Percept>,
+    X::Frame: Serialize,
+    E: Environment<Action = MotorCommand, Observation = S::Stimulus>,
+    E::Info: Serialize,
+{
+    let fail = |what: String| ContractViolation(what);
+    if alone.len() != batch.len() {
+        return Err(fail(format!(
+            "{} environments alone, {} in the batch",
+            alone.len(),
+            batch.len()
+        )));
+    }
+    let tree = SeedTree::new(seed);
+    let mut episodes = vec![0u64; alone.len()];
+    let episode_seed = |i: usize, k: u64| tree.child("episode").index(i as u64).index(k).value();
+    for (i, env) in alone.iter_mut().enumerate() {
+        let s = episode_seed(i, 0);
+        env.reset(s).map_err(|e| fail(format!("env {i}: reset alone: {e}")))?;
+        batch
+            .reset(i, s)
+            .map_err(|e| fail(format!("reset in the batch: {e}")))?;
+    }
+    let mut rng = tree.child("actions").rng();
+    let mut actions = vec![0usize; alone.len()];
+    let mut resets = 0;
+    for step in 0..steps {
+        for (a, env) in actions.iter_mut().zip(alone.iter()) {
+            *a = rng.gen_range(0..env.loop_names().len());
+        }
+        let results: Vec<_> = batch
+            .step(&actions)
+            .map_err(|e| fail(format!("step {step}: {e}")))?
+            .iter()
+            .map(|r| (r.reward.to_bits(), r.terminated, r.truncated, json(&r.info)))
+            .collect();
+        for (i, (env, (reward, terminated, truncated, info))) in alone.iter_mut().zip(results).enumerate() {
+            let t = env
+                .step(&actions[i])
+                .map_err(|e| fail(format!("env {i} step {step} alone: {e}")))?;
+            let ended = t.terminated || t.truncated;
+            let single = (
+                t.reward.to_bits(),
+                t.terminated,
+                t.truncated,
+                json(&t.info),
+                json(t.observation),
+            );
+            let mine = batch
+                .envs()
+                .get(i)
+                .ok_or_else(|| fail(format!("no environment {i} in the batch")))?;
+            let batched = (reward, terminated, truncated, info, json(mine.observation()));
+            if batched != single {
+                return Err(fail(format!(
+                    "env {i} step {step}: in the batch {batched:?}, alone {single:?}"
+                )));
+            }
+            let (cues_batched, cues_alone) = (json(mine.agent().cues()), json(env.agent().cues()));
+            if cues_batched != cues_alone {
+                return Err(fail(format!(
+                    "env {i} step {step}: cues in the batch {cues_batched}, alone {cues_alone}"
+                )));
+            }
+            if ended {
+                episodes[i] += 1;
+                let s = episode_seed(i, episodes[i]);
+                env.reset(s).map_err(|e| fail(format!("env {i}: reset alone: {e}")))?;
+                batch
+                    .reset(i, s)
+                    .map_err(|e| fail(format!("reset in the batch: {e}")))?;
+                resets += 1;
+            }
+        }
+    }
+    Ok(resets)
 }

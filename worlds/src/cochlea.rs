@@ -15,6 +15,9 @@ use brooks::{BatchSensor, BinauralEnvelope, Sensor};
 use serde::{Deserialize, Serialize};
 use smallvec::SmallVec;
 
+/// The most recordings the kernels run at once ([`Cochlea::raw_envelopes`]).
+const MOST_AT_ONCE: usize = 4;
+
 /// Bins of a full recording: 7000 / 125.
 pub const FULL_BINS: usize = 56;
 
@@ -173,7 +176,7 @@ impl Cochlea {
         let mut done = 0;
         while done < n {
             let group = match n - done {
-                4.. => 4,
+                MOST_AT_ONCE.. => MOST_AT_ONCE,
                 2.. => 2,
                 _ => 1,
             };
@@ -421,17 +424,10 @@ impl Sensor for Cochlea {
         BinauralEnvelope::zeros(self.config.bins)
     }
 
+    /// A batch of one ([`BatchSensor::sense_batch`]), so that one code path senses alone and
+    /// in batches.
     fn sense(&mut self, stimulus: &BinauralWaveform, percept: &mut BinauralEnvelope) {
-        let bins = self.config.bins.min(FULL_BINS);
-        percept.left.resize(bins, 0.0);
-        percept.right.resize(bins, 0.0);
-        let (mut l, mut r) = (std::mem::take(&mut percept.left), std::mem::take(&mut percept.right));
-        self.raw_envelope_pair(&stimulus.left, &stimulus.right, &mut l, &mut r);
-        for v in l.iter_mut().chain(r.iter_mut()) {
-            *v = self.observe(*v);
-        }
-        percept.left = l;
-        percept.right = r;
+        self.sense_batch(&[stimulus], &mut [percept]);
     }
 }
 
@@ -440,7 +436,7 @@ impl Sensor for Cochlea {
 /// ([`Cochlea::raw_envelopes`]).
 impl BatchSensor for Cochlea {
     fn batch_width(&self) -> usize {
-        4
+        MOST_AT_ONCE
     }
 
     fn sense_batch(&mut self, stimuli: &[&BinauralWaveform], percepts: &mut [&mut BinauralEnvelope]) {
@@ -449,9 +445,9 @@ impl BatchSensor for Cochlea {
             percept.left.resize(bins, 0.0);
             percept.right.resize(bins, 0.0);
         }
-        for (stimuli, percepts) in stimuli.chunks(4).zip(percepts.chunks_mut(4)) {
-            // A group fills the bins all of its recordings hold; recordings of other lengths
-            // than their neighbours' are sensed alone, as `sense` would.
+        for (stimuli, percepts) in stimuli.chunks(MOST_AT_ONCE).zip(percepts.chunks_mut(MOST_AT_ONCE)) {
+            // A group fills the bins all of its recordings hold, so a group of recordings
+            // of different lengths is sensed one recording at a time.
             let length = |s: &&BinauralWaveform| s.left.len().min(s.right.len());
             if stimuli.iter().any(|s| length(s) != length(&stimuli[0])) {
                 for (stimulus, percept) in stimuli.iter().zip(percepts.iter_mut()) {
@@ -460,9 +456,9 @@ impl BatchSensor for Cochlea {
                 }
                 continue;
             }
-            let recordings: SmallVec<[(&[f64], &[f64]); 4]> =
+            let recordings: SmallVec<[(&[f64], &[f64]); MOST_AT_ONCE]> =
                 stimuli.iter().map(|s| (&s.left[..], &s.right[..])).collect();
-            let mut outputs: SmallVec<[(&mut [f64], &mut [f64]); 4]> = percepts
+            let mut outputs: SmallVec<[(&mut [f64], &mut [f64]); MOST_AT_ONCE]> = percepts
                 .iter_mut()
                 .map(|p| (&mut p.left[..], &mut p.right[..]))
                 .collect();

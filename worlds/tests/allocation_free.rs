@@ -71,12 +71,18 @@ fn a_warm_training_env_step_allocates_nothing() {
     };
     // Warm-up: scratch buffers grow to their largest sizes.
     run(3000, &mut env);
-    WATCHED.with(|w| w.set(true));
-    let resets = run(3000, &mut env);
-    WATCHED.with(|w| w.set(false));
-    let allocations = COUNT.with(Cell::get);
+    let (resets, allocations) = watched(|| run(3000, &mut env));
     assert!(resets > 0, "the watched steps include resets");
     assert_eq!(allocations, 0, "allocations in 3000 warm steps ({resets} resets)");
+}
+
+/// What `run` returns, and the allocations this thread made while it ran.
+fn watched<T>(run: impl FnOnce() -> T) -> (T, usize) {
+    COUNT.with(|c| c.set(0));
+    WATCHED.with(|w| w.set(true));
+    let out = run();
+    WATCHED.with(|w| w.set(false));
+    (out, COUNT.with(Cell::get))
 }
 
 #[test]
@@ -118,10 +124,7 @@ fn a_warm_batch_step_allocates_nothing() {
         resets
     };
     run(1000, &mut batch);
-    WATCHED.with(|w| w.set(true));
-    let resets = run(1000, &mut batch);
-    WATCHED.with(|w| w.set(false));
-    let allocations = COUNT.with(Cell::get);
+    let (resets, allocations) = watched(|| run(1000, &mut batch));
     assert!(resets > 0, "the watched steps include resets");
     assert_eq!(allocations, 0, "allocations in 1000 warm batch steps ({resets} resets)");
 }

@@ -1,14 +1,14 @@
 //! A batch of EchoVR environments, sensed by one cochlea in SIMD lanes, gives each
-//! environment the bits it gets stepped alone: percepts, rewards, flags and infos, over
-//! hundreds of steps and resets, in every arena and with every class of the reference model.
+//! environment the bits it gets stepped alone (`brooks::testkit::check_batch`: percepts,
+//! cues, rewards, flags and infos), over hundreds of steps and resets, in every arena and
+//! with every class of the reference model.
 
 mod common;
 
-use brooks::{BatchSelectionEnv, BoxedBehavior, Environment, SeedTree, SelectionEnv};
+use brooks::{BatchSelectionEnv, BoxedBehavior, Environment, SelectionEnv};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
 use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_vr::EchoVr;
-use rand::Rng as _;
 
 type Env = SelectionEnv<EchoVr, Cochlea, EchoCueExtractor>;
 
@@ -44,45 +44,7 @@ fn a_batch_gives_each_environment_the_bits_it_gets_alone() {
     let mut alone: Vec<Env> = (0..n).map(|i| env(EXPERIMENTS[i % EXPERIMENTS.len()])).collect();
     let together: Vec<Env> = (0..n).map(|i| env(EXPERIMENTS[i % EXPERIMENTS.len()])).collect();
     let mut batch = BatchSelectionEnv::new(together, Cochlea::default()).unwrap();
-    let mut seeds: Vec<u64> = (0..n as u64).map(|i| 100 + i).collect();
-    for (i, env) in alone.iter_mut().enumerate() {
-        env.reset(seeds[i]).unwrap();
-        batch.reset(i, seeds[i]).unwrap();
-    }
-    let mut rng = SeedTree::new(9).rng();
-    let (mut resets, mut compared) = (0, 0);
-    for step in 0..400 {
-        let actions: Vec<usize> = (0..n).map(|_| rng.gen_range(0..2usize)).collect();
-        let results = batch.step(&actions).unwrap().to_vec();
-        for (i, env) in alone.iter_mut().enumerate() {
-            let t = env.step(&actions[i]).unwrap();
-            let r = &results[i];
-            assert_eq!(r.reward.to_bits(), t.reward.to_bits(), "env {i} step {step}: reward");
-            assert_eq!(
-                (r.terminated, r.truncated),
-                (t.terminated, t.truncated),
-                "env {i} step {step}"
-            );
-            assert_eq!(r.info, t.info, "env {i} step {step}: info");
-            let (ended, percept) = (t.terminated || t.truncated, t.observation.clone());
-            let mine = batch.env(i).unwrap().observation();
-            assert_eq!(bits(&mine.left), bits(&percept.left), "env {i} step {step}: left");
-            assert_eq!(bits(&mine.right), bits(&percept.right), "env {i} step {step}: right");
-            assert_eq!(
-                batch.env(i).unwrap().agent().cues(),
-                env.agent().cues(),
-                "env {i} step {step}"
-            );
-            compared += 1;
-            if ended {
-                seeds[i] += 1000;
-                env.reset(seeds[i]).unwrap();
-                batch.reset(i, seeds[i]).unwrap();
-                resets += 1;
-            }
-        }
-    }
-    assert_eq!(compared, 400 * n);
+    let resets = brooks::testkit::check_batch(&mut alone, &mut batch, 400, 9).unwrap();
     // 120-step caps at the latest: every environment was reset several times.
     assert!(resets >= 3 * n, "{resets} resets");
 }
