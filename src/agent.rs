@@ -199,6 +199,12 @@ where
         &mut self.percept
     }
 
+    /// The agent's sensor, for a batch that senses other agents' stimuli with it (a
+    /// [`crate::BatchSensor`] keeps no state between calls, so any copy gives the same bits).
+    pub(crate) fn into_sensor(self) -> S {
+        self.sensor
+    }
+
     /// Rule 2 alone: the cue frame of the percept as it stands.
     pub(crate) fn extract_cues(&mut self) {
         let mut ctx = CueContext {

@@ -23,7 +23,7 @@ use thiserror::Error;
 
 /// The most stimuli one sensor call takes: the inline capacity of the lists handed to the
 /// sensor, so that a step allocates nothing.
-const MOST_PER_CALL: usize = 8;
+pub(crate) const MOST_PER_CALL: usize = 8;
 
 /// An environment of the batch refused a step (the others have stepped and sensed).
 #[derive(Debug, Error)]

@@ -122,32 +122,96 @@ where
     E::Info: EnvInfo,
     T: TraceSink<S::Percept, X::Frame, E::Info>,
 {
-    let (world_seed, agent_seed) = episode_seeds(seed);
-    let names = loop_names(agent.loop_names());
-    rules.check(&names)?;
-    sink.begin_episode(&EpisodeHeader {
-        episode,
-        seed: seed.value(),
-        loops: names,
-        arbiter: agent.arbiter().name().into_owned(),
-        label: label.to_owned(),
-    })?;
-    // Rule 0: reset the world, then the agent with the world's reference stimulus.
-    let (_, mut info) = env.reset(world_seed)?;
-    sink.reset(episode, &info)?;
-    agent.reset(agent_seed, env.reference_observation());
-    agent.perceive(env.observation());
-
-    let with_percepts = sink.wants_percepts();
-    let mut total_reward = 0.0;
-    let mut steps = 0;
+    let mut run = EpisodeRun::start(agent, env, episode, seed, rules, label, sink)?;
     loop {
-        let command = agent.decide(info.ground_truth());
+        if let Some(summary) = run.advance(agent, env, rules, sink)? {
+            return Ok(summary);
+        }
+        // Rule 7: the next percept is sensed from the stimulus at the new pose.
+        agent.perceive(env.observation());
+    }
+}
+
+/// One episode a step at a time: [`run_episode`] cut at rule 7, so that a battery can sense
+/// the new stimuli of many episodes in one sensor call (`battery::run_battery_batched`).
+/// After [`EpisodeRun::advance`] returns `None`, the agent must perceive the world's new
+/// stimulus (alone, or with others in a batch) before the next `advance`; after it returns
+/// the summary, the run is over.
+pub(crate) struct EpisodeRun<I> {
+    episode: u64,
+    /// The world's info after the last step (or the reset), whose ground truth the arbiter
+    /// may read.
+    info: I,
+    with_percepts: bool,
+    total_reward: f64,
+    steps: u64,
+}
+
+impl<I: EnvInfo> EpisodeRun<I> {
+    /// Rule 0 and the first percept: the trace's header, the world's reset, then the
+    /// agent's with the world's reference stimulus.
+    pub(crate) fn start<E, S, X, A, T>(
+        agent: &mut Agent<S, X, A>,
+        env: &mut E,
+        episode: u64,
+        seed: SeedTree,
+        rules: &EpisodeRules,
+        label: &str,
+        sink: &mut T,
+    ) -> Result<Self, EpisodeError>
+    where
+        S: Sensor,
+        X: CueExtractor<S::Percept>,
+        A: Arbiter<S::Percept, X::Frame>,
+        E: Environment<Action = MotorCommand, Observation = S::Stimulus, Info = I>,
+        T: TraceSink<S::Percept, X::Frame, I>,
+    {
+        let (world_seed, agent_seed) = episode_seeds(seed);
+        let names = loop_names(agent.loop_names());
+        rules.check(&names)?;
+        sink.begin_episode(&EpisodeHeader {
+            episode,
+            seed: seed.value(),
+            loops: names,
+            arbiter: agent.arbiter().name().into_owned(),
+            label: label.to_owned(),
+        })?;
+        // Rule 0: reset the world, then the agent with the world's reference stimulus.
+        let (_, info) = env.reset(world_seed)?;
+        sink.reset(episode, &info)?;
+        agent.reset(agent_seed, env.reference_observation());
+        agent.perceive(env.observation());
+        Ok(Self {
+            episode,
+            info,
+            with_percepts: sink.wants_percepts(),
+            total_reward: 0.0,
+            steps: 0,
+        })
+    }
+
+    /// Rules 3–8 of one step: the agent decides, the world steps, the sink records. The
+    /// summary when the episode ended with this step.
+    pub(crate) fn advance<E, S, X, A, T>(
+        &mut self,
+        agent: &mut Agent<S, X, A>,
+        env: &mut E,
+        rules: &EpisodeRules,
+        sink: &mut T,
+    ) -> Result<Option<EpisodeSummary<I>>, EpisodeError>
+    where
+        S: Sensor,
+        X: CueExtractor<S::Percept>,
+        A: Arbiter<S::Percept, X::Frame>,
+        E: Environment<Action = MotorCommand, Observation = S::Stimulus, Info = I>,
+        T: TraceSink<S::Percept, X::Frame, I>,
+    {
+        let command = agent.decide(self.info.ground_truth());
         let transition = env.step(&command)?;
         let (reward, terminated, truncated) = (transition.reward, transition.terminated, transition.truncated);
-        info = transition.info;
-        total_reward += reward;
-        steps += 1;
+        self.total_reward += reward;
+        self.steps += 1;
+        let steps = self.steps;
         // Rule 8b: a loop ending the task names terminates the episode (unless the world
         // already ended it).
         let loop_ending = (!terminated && !truncated)
@@ -156,9 +220,9 @@ where
         let terminated = terminated || loop_ending.is_some();
         let truncated = truncated || (!terminated && steps >= rules.max_steps);
         sink.record(&StepRecord {
-            episode,
+            episode: self.episode,
             step: steps - 1,
-            percept: with_percepts.then(|| agent.percept()),
+            percept: self.with_percepts.then(|| agent.percept()),
             cues: agent.cues(),
             proposals: agent.proposals(),
             decision: agent.decision(),
@@ -167,23 +231,26 @@ where
             reward,
             terminated,
             truncated,
-            info: &info,
+            info: &transition.info,
         })?;
         if terminated || truncated {
             let lifecycle = agent.finish().to_vec();
             let end = EpisodeEnd {
-                episode,
+                episode: self.episode,
                 steps,
-                total_reward,
+                total_reward: self.total_reward,
                 terminated,
                 truncated,
                 lifecycle,
                 loop_ending,
             };
             sink.end_episode(&end)?;
-            return Ok(EpisodeSummary { end, last_info: info });
+            return Ok(Some(EpisodeSummary {
+                end,
+                last_info: transition.info,
+            }));
         }
-        // Rule 7: the next percept is sensed from the stimulus at the new pose.
-        agent.perceive(env.observation());
+        self.info = transition.info;
+        Ok(None)
     }
 }

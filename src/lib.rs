@@ -19,9 +19,10 @@
 //! An [`Agent`] composes them; a world implements the Gymnasium-shaped [`Environment`];
 //! [`run_episode`] drives the two under one [`SeedTree`] and writes a per-step trace to a
 //! [`TraceSink`]; [`battery::run_battery`] runs many episodes on all cores and labels them
-//! with a [`battery::Labeller`] of the task's. Open sets (loops, arbiters, cue extractors)
-//! are chosen by name through a [`registry::Registry`]. The exact order of operations is
-//! `specs/semantics.md`, each rule proved by a named test.
+//! with a [`battery::Labeller`] of the task's ([`battery::run_battery_batched`] flies a few
+//! per core side by side, sensing their stimuli together with a [`BatchSensor`]). Open sets
+//! (loops, arbiters, cue extractors) are chosen by name through a [`registry::Registry`].
+//! The exact order of operations is `specs/semantics.md`, each rule proved by a named test.
 //!
 //! Units are SI and live in names (`_m`, `_m_s`, `_rad_s`, `_db`); [`units`] holds the one
 //! conversion from the paper's per-step units.

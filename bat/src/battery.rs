@@ -4,7 +4,7 @@
 
 use crate::assembly::{ArbiterChoice, Bat};
 use crate::BatError;
-use brooks::battery::{run_battery, BatteryConfig, BatteryReport, Labeller};
+use brooks::battery::{run_battery_batched, BatteryConfig, BatteryReport, Labeller};
 use brooks::BinauralEnvelope;
 use brooks_behaviors::EchoCues;
 use brooks_worlds::echo_bank::EchoBank;
@@ -81,7 +81,9 @@ impl Bat {
         let world = self.world_of(spec)?;
         // Assemble one agent first, so that an error names the spec and its key.
         self.agent(spec, choice.build(&self.arbiters)?)?;
-        Ok(run_battery(
+        // Episodes side by side, `config.lanes` per thread, their echoes through the
+        // cochlea together: the report of one at a time, sooner.
+        Ok(run_battery_batched(
             || self.echo_vr(spec, &world, bank.clone()),
             || self.agent_for_battery(spec, choice),
             make_labeller,

@@ -11,7 +11,7 @@ use crate::labeller::{DockingLabeller, DockingOutcome, DockingRules, LABELS};
 use crate::search::Search;
 use crate::shadow::{Disagreements, Shadowed};
 use crate::DockingError;
-use brooks::battery::{run_battery, BatteryConfig, BatteryReport};
+use brooks::battery::{run_battery_batched, BatteryConfig, BatteryReport};
 use brooks::registry::Registry;
 use brooks::{Agent, Arbiter, ArbiterInput, AssemblyError, Behavior, BoxedBehavior, Features as _, Sensor as _};
 use brooks_arbiters::{Fixed, Layer, Priority, RandomChoice, Utility};
@@ -386,7 +386,9 @@ impl NectarBat {
             Ok(Box::new(Shadowed::new(make(choice)?, others, counts.clone())))
         };
         self.agent(spec, build()?)?;
-        Ok(run_battery(
+        // Episodes side by side, `config.lanes` per thread, their echoes through the
+        // cochlea together: the report of one at a time, sooner.
+        Ok(run_battery_batched(
             || self.echo_vr(spec, &world, bank.clone()),
             || {
                 self.agent(spec, build()?).map_err(|e| match e {

@@ -3,7 +3,7 @@
 
 mod common;
 
-use brooks::battery::{run_battery, BatteryConfig};
+use brooks::battery::{run_battery, run_battery_batched, BatteryConfig, TraceMode};
 use brooks::{Agent, AssemblyError, BinauralEnvelope, BoxedBehavior};
 use brooks_arbiters::{EchoRule, EchoRuleConfig, Oracle, OracleConfig};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
@@ -104,4 +104,44 @@ fn a_box_maze_battery_runs_and_does_not_depend_on_the_thread_count() {
     )
     .unwrap();
     println!("rule, 6 episodes: {:?}", rule.rates());
+}
+
+/// Episodes flown side by side, their stimuli sensed together, give the report of episodes
+/// flown one at a time: the same episodes, attempts and traces (with percepts), whatever the
+/// number of threads and lanes, and under a protocol that keeps successes only (so that
+/// attempts are drawn until enough are kept).
+#[test]
+fn a_batched_battery_equals_the_single_one_whatever_the_threads_and_lanes() {
+    let spec = spec("box-maze");
+    let mut config = BatteryConfig::new(9, 11);
+    config.rules = spec.run.rules();
+    config.discards = true;
+    config.trace = TraceMode::First(4);
+    config.trace_percepts = true;
+    let make = || agent(Box::new(EchoRule::new(EchoRuleConfig::default(), "avoid", "approach")));
+    let world = || echo_vr(&spec);
+    let labels = spec.protocol.labels.unwrap();
+    let labeller = || ForagingLabeller::new(labels, false, true);
+    let alone = run_battery(world, make, labeller, &config, &|_| {}).unwrap();
+    assert!(
+        alone.attempts > 9,
+        "the protocol re-drew no episode: {}",
+        alone.attempts
+    );
+    for (threads, lanes) in [(1, 1), (1, 4), (2, 3), (2, 0)] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        config.lanes = lanes;
+        let batched = pool
+            .install(|| run_battery_batched(world, make, labeller, &config, &|_| {}))
+            .unwrap();
+        let at = format!("{threads} threads, {lanes} lanes");
+        assert_eq!(batched.episodes, alone.episodes, "{at}");
+        // (`reached`, how far the last parallel chunk ran ahead, depends on the threads.)
+        assert_eq!(
+            (batched.attempts, batched.wanted),
+            (alone.attempts, alone.wanted),
+            "{at}"
+        );
+        assert!(batched.traces == alone.traces, "{at}: the traces differ");
+    }
 }

@@ -16,12 +16,15 @@ use crate::episode::{run_episode, EpisodeError, EpisodeRules, EpisodeSummary};
 use crate::motor::MotorCommand;
 use crate::seed::SeedTree;
 use crate::sensor::Sensor;
-use crate::trace::{EpisodeHeader, JsonlTrace, StepRecord, TraceError, TraceSink};
+use crate::trace::{EpisodeEnd, EpisodeHeader, JsonlTrace, StepRecord, TraceError, TraceSink};
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::fmt::Debug;
 use thiserror::Error;
+
+mod lockstep;
+pub use lockstep::run_battery_batched;
 
 #[derive(Debug, Error)]
 pub enum BatteryError {
@@ -75,6 +78,9 @@ pub struct BatteryConfig {
     /// Set from another thread to stop the battery before its next episodes (an interrupt,
     /// an arbiter that failed): it then returns [`BatteryError::Cancelled`].
     pub cancel: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Episodes each thread flies side by side in [`run_battery_batched`] (0: the sensor's
+    /// [`crate::BatchSensor::batch_width`]). The report does not depend on it.
+    pub lanes: usize,
 }
 
 impl BatteryConfig {
@@ -91,6 +97,7 @@ impl BatteryConfig {
             shard: (0, 1),
             label: String::new(),
             cancel: None,
+            lanes: 0,
         }
     }
 
@@ -453,13 +460,38 @@ where
     Agent<S, X, A>: Send,
     L: Labeller<S::Percept, X::Frame, E::Info>,
 {
-    // Fail early on an assembly error or rules that name a missing loop; the first agent
-    // names the loops.
+    // Fail early on an assembly error; the first agent names the loops.
     let loops = crate::trace::loop_names(make_agent()?.loop_names());
+    run_attempts(config, loops, progress, |episodes| {
+        episodes
+            .par_iter()
+            .map_init(
+                || (make_agent(), make_world(), make_labeller(), Decisions::default()),
+                |(agent, world, labeller, decisions), episode| {
+                    if config.cancelled() {
+                        return Err(BatteryError::Cancelled);
+                    }
+                    let agent = agent.as_mut().map_err(|e| BatteryError::Assembly(e.clone()))?;
+                    episode.run(agent, world, labeller, decisions)
+                },
+            )
+            .collect()
+    })
+}
+
+/// The attempts of a battery, chunk by chunk, until enough are kept: `run_chunk` flies a
+/// chunk's episodes and returns one result per episode, in the chunk's order.
+fn run_attempts<O: EpisodeOutcome>(
+    config: &BatteryConfig,
+    loops: Vec<String>,
+    progress: &(dyn Fn(u64) + Sync),
+    mut run_chunk: impl FnMut(&[Episode<'_>]) -> Vec<Result<Option<Kept<O>>, BatteryError>>,
+) -> Result<BatteryReport<O>, BatteryError> {
     // Selections are kept as one byte per step, u8::MAX meaning a fusion.
     if loops.len() > MAX_LOOPS {
         return Err(BatteryError::TooManyLoops(loops.len()));
     }
+    // Fail early on rules that name a missing loop.
     config
         .rules
         .check(&loops)
@@ -487,7 +519,7 @@ where
     } else {
         config.label.clone()
     };
-    let mut kept: Vec<Kept<L::Outcome>> = Vec::new();
+    let mut kept: Vec<Kept<O>> = Vec::new();
     let mut next = 0u64;
     let threads = rayon::current_num_threads() as u64;
     let chunk = (64 * threads * shards).max(1);
@@ -499,32 +531,21 @@ where
         } else {
             (next + chunk).min(max_attempts)
         };
-        let indices: Vec<u64> = (next..end).filter(|k| k % shards == shard).collect();
-        next = end;
         // Trace every attempt of a chunk while fewer than the limit are kept.
         let trace = (kept.len() as u64) < trace_limit;
-        let results: Vec<Result<Option<Kept<L::Outcome>>, BatteryError>> = indices
-            .par_iter()
-            .map_init(
-                || (make_agent(), make_world(), make_labeller(), Decisions::default()),
-                |(agent, world, labeller, decisions), &k| {
-                    if config.cancelled() {
-                        return Err(BatteryError::Cancelled);
-                    }
-                    let agent = agent.as_mut().map_err(|e| BatteryError::Assembly(e.clone()))?;
-                    let episode = Episode {
-                        index: k,
-                        seed: root.index(k),
-                        rules: &config.rules,
-                        label: &label,
-                        trace,
-                        percepts: config.trace_percepts,
-                    };
-                    episode.run(agent, world, labeller, decisions)
-                },
-            )
+        let episodes: Vec<Episode<'_>> = (next..end)
+            .filter(|k| k % shards == shard)
+            .map(|k| Episode {
+                index: k,
+                seed: root.index(k),
+                rules: &config.rules,
+                label: &label,
+                trace,
+                percepts: config.trace_percepts,
+            })
             .collect();
-        for r in results {
+        next = end;
+        for r in run_chunk(&episodes) {
             if let Some(done) = r? {
                 if (kept.len() as u64) < target {
                     kept.push(done);
@@ -598,20 +619,26 @@ impl Episode<'_> {
             source,
         };
         let mut jsonl = JsonlTrace::new(Vec::new()).with_percepts(self.percepts);
-        let (index, seed, rules, label) = (self.index, self.seed, self.rules, self.label);
-        let summary = if self.trace {
-            let mut sink = ((&mut *decisions, &mut *labeller), &mut jsonl);
-            run_episode(agent, world, index, seed, rules, label, &mut sink).map_err(err)?
-        } else {
-            let mut sink = (&mut *decisions, &mut *labeller);
-            run_episode(agent, world, index, seed, rules, label, &mut sink).map_err(err)?
-        };
-        let Verdict::Keep(outcome) = labeller.outcome(&summary) else {
-            return Ok(None);
+        let mut sink = Recorder::new(decisions, labeller, self.trace.then_some(&mut jsonl));
+        let summary =
+            run_episode(agent, world, self.index, self.seed, self.rules, self.label, &mut sink).map_err(err)?;
+        Ok(self.keep(&summary, labeller, decisions, jsonl))
+    }
+
+    /// The labeller's verdict on a finished episode, and what the battery keeps of it.
+    fn keep<P, F, I, L: Labeller<P, F, I>>(
+        &self,
+        summary: &EpisodeSummary<I>,
+        labeller: &mut L,
+        decisions: &mut Decisions,
+        jsonl: JsonlTrace<Vec<u8>>,
+    ) -> Option<Kept<L::Outcome>> {
+        let Verdict::Keep(outcome) = labeller.outcome(summary) else {
+            return None;
         };
         let result = EpisodeResult {
-            index,
-            seed: seed.value(),
+            index: self.index,
+            seed: self.seed.value(),
             steps: summary.end.steps,
             truncated: summary.end.truncated,
             selections: std::mem::take(&mut decisions.selections),
@@ -619,6 +646,67 @@ impl Episode<'_> {
             scores_per_step: decisions.scores_per_step.unwrap_or(0),
             outcome,
         };
-        Ok(Some((result, if self.trace { jsonl.into_inner() } else { Vec::new() })))
+        Some((result, if self.trace { jsonl.into_inner() } else { Vec::new() }))
+    }
+}
+
+/// What the battery records of each step, in this order: the decisions, the labeller,
+/// and the JSON Lines of a traced episode.
+struct Recorder<'a, L> {
+    decisions: &'a mut Decisions,
+    labeller: &'a mut L,
+    jsonl: Option<&'a mut JsonlTrace<Vec<u8>>>,
+}
+
+impl<'a, L> Recorder<'a, L> {
+    fn new(decisions: &'a mut Decisions, labeller: &'a mut L, jsonl: Option<&'a mut JsonlTrace<Vec<u8>>>) -> Self {
+        Self {
+            decisions,
+            labeller,
+            jsonl,
+        }
+    }
+}
+
+impl<P: Serialize, F: Serialize, I: Serialize, L: TraceSink<P, F, I>> TraceSink<P, F, I> for Recorder<'_, L> {
+    fn begin_episode(&mut self, header: &EpisodeHeader) -> Result<(), TraceError> {
+        TraceSink::<P, F, I>::begin_episode(self.decisions, header)?;
+        self.labeller.begin_episode(header)?;
+        match self.jsonl.as_mut() {
+            Some(j) => TraceSink::<P, F, I>::begin_episode(&mut **j, header),
+            None => Ok(()),
+        }
+    }
+    fn reset(&mut self, episode: u64, info: &I) -> Result<(), TraceError> {
+        TraceSink::<P, F, I>::reset(self.decisions, episode, info)?;
+        self.labeller.reset(episode, info)?;
+        match self.jsonl.as_mut() {
+            Some(j) => TraceSink::<P, F, I>::reset(&mut **j, episode, info),
+            None => Ok(()),
+        }
+    }
+    fn record(&mut self, record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError> {
+        self.decisions.record(record)?;
+        self.labeller.record(record)?;
+        match self.jsonl.as_mut() {
+            Some(j) => j.record(record),
+            None => Ok(()),
+        }
+    }
+    fn end_episode(&mut self, end: &EpisodeEnd) -> Result<(), TraceError> {
+        TraceSink::<P, F, I>::end_episode(self.decisions, end)?;
+        self.labeller.end_episode(end)?;
+        match self.jsonl.as_mut() {
+            Some(j) => TraceSink::<P, F, I>::end_episode(&mut **j, end),
+            None => Ok(()),
+        }
+    }
+    fn wants_percepts(&self) -> bool {
+        TraceSink::<P, F, I>::wants_percepts(self.decisions)
+            || self.labeller.wants_percepts()
+            || self
+                .jsonl
+                .as_ref()
+                .is_some_and(|j| TraceSink::<P, F, I>::wants_percepts(&**j))
     }
 }
