@@ -41,7 +41,7 @@ pub type LoopRegistry = Registry<DockingLoop, ()>;
 pub type ArbiterRegistry = Registry<dyn Arbiter<DockingPercept, DockingCues> + Send, Option<Arc<Sen>>>;
 
 /// The committed three-loop SEN (`models/sen-docking.safetensors`, trained by
-/// `brooks train docking/specs/dock-train.toml --seed 2`), embedded so that `sen` flies from anywhere.
+/// `brooks train docking/specs/dock-train.toml --seed 3`), embedded so that `sen` flies from anywhere.
 pub const DEFAULT_POLICY_BYTES: &[u8] = include_bytes!("../../models/sen-docking.safetensors");
 /// How the embedded policy is named in errors and tables.
 pub const DEFAULT_POLICY: &str = "builtin:sen-docking";

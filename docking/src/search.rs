@@ -5,11 +5,22 @@
 //! through silence; in a meadow that leads it onto plants and then away into the open. A
 //! nectar bat searching for flowers does what animals casting for an odour or an echo do: it
 //! flies straight on at `speed_m_s`, turns toward the louder ear only while the echo it hears
-//! is flower-like (this call's score at least `attract_score`), and once it has heard nothing
-//! flower-like for `cast_after_steps` calls it casts about in wide circles (`circle_deg_s`:
-//! 45 °/s at 1.2 m/s, a radius of about 1.5 m) until it does.
+//! is flower-like, and once it has heard nothing flower-like for `cast_after_steps` calls it
+//! casts about in wide circles (`circle_deg_s`: 45 °/s at 1.2 m/s, a radius of about 1.5 m)
+//! until it does.
+//!
+//! "Flower-like" is the cue frame's evidence over calls (`flower_score`, the lowest score of
+//! the last three calls, [`crate::cues`]), at least `attract_score`. A single call's score
+//! will not do: foliage scores 0.8–0.9 on many single calls, and a bat that turned toward
+//! each of them homed on plants, flew past the flower and on into the plants beyond it
+//! (`brooks compare docking/specs/meadow.toml`: 78 % docked, 10 % collisions under
+//! subsumption, against 98 % and 0 % with the evidence over calls). `attract_score` (0.9)
+//! lies below the score at which the arbiters hand the body to `dock` ([`FLOWER_LIKE`],
+//! 0.95), so that search turns the bat toward a flower it is beginning to hear.
 
 use crate::cues::DockingCues;
+#[cfg(doc)]
+use crate::cues::FLOWER_LIKE;
 use brooks::{Behavior, BehaviorContext, CommandBounds, MotorCommand};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
@@ -23,7 +34,7 @@ pub struct SearchConfig {
     pub circle_deg_s: f64,
     pub turn_deg_s_per_db: f64,
     pub max_turn_deg_s: f64,
-    /// This call's flower score at which an echo attracts the bat.
+    /// The flower evidence over calls (`flower_score`) at which an echo attracts the bat.
     pub attract_score: f64,
     /// Calls without a flower-like echo after which the bat casts about.
     pub cast_after_steps: u64,
@@ -36,7 +47,7 @@ impl Default for SearchConfig {
             circle_deg_s: 45.0,
             turn_deg_s_per_db: 100.0,
             max_turn_deg_s: 500.0,
-            attract_score: 0.8,
+            attract_score: 0.9,
             cast_after_steps: 50,
         }
     }
@@ -50,12 +61,17 @@ pub struct Search {
 }
 
 impl Search {
+    /// Whether the echo is flower-like enough to turn toward.
+    pub fn attracted(&self, cues: &DockingCues) -> bool {
+        cues.flower_score >= self.config.attract_score
+    }
+
     /// The turn for a call's cues after `unheard` calls without a flower-like echo, rad/s:
     /// toward the louder ear for a flower-like echo, straight on for a while, then the
     /// circle; within the bound.
     pub fn turn_rad_s(&self, cues: &DockingCues, unheard: u64) -> f64 {
         let c = &self.config;
-        let turn = if cues.flower_score_now >= c.attract_score && cues.echo.iid_db.is_finite() {
+        let turn = if self.attracted(cues) && cues.echo.iid_db.is_finite() {
             c.turn_deg_s_per_db * cues.echo.iid_db
         } else if unheard >= c.cast_after_steps {
             c.circle_deg_s
@@ -69,7 +85,7 @@ impl Search {
 
 impl Behavior<DockingCues> for Search {
     fn propose(&mut self, cues: &DockingCues, _ctx: &mut BehaviorContext<'_>) -> MotorCommand {
-        self.unheard = if cues.flower_score_now >= self.config.attract_score {
+        self.unheard = if self.attracted(cues) {
             0
         } else {
             self.unheard.saturating_add(1)
@@ -105,7 +121,8 @@ mod tests {
         #[test]
         fn it_turns_toward_flowers_and_casts_about_otherwise(iid in -100.0f64..100.0, score in 0.0f64..1.0, unheard in 0u64..200) {
             let s = Search::default();
-            let mut cues = DockingCues { flower_score_now: score, ..DockingCues::default() };
+            // This call's score alone does not attract: foliage scores high on single calls.
+            let mut cues = DockingCues { flower_score: score, flower_score_now: 1.0, ..DockingCues::default() };
             cues.echo.iid_db = iid;
             let w = s.turn_rad_s(&cues, unheard);
             prop_assert!(w.abs() <= s.config.max_turn_deg_s.to_radians() + 1e-12);
