@@ -17,7 +17,7 @@ use crate::cue::CueExtractor;
 use crate::env::{EnvError, Environment};
 use crate::motor::MotorCommand;
 use crate::selection_env::{SelectionEnv, Stepped};
-use crate::sensor::BatchSensor;
+use crate::sensor::{BatchSensor, Sensor};
 use smallvec::SmallVec;
 use thiserror::Error;
 
@@ -134,31 +134,61 @@ where
     X: CueExtractor<S::Percept> + 'a,
     E: Environment<Action = MotorCommand, Observation = S::Stimulus> + 'a,
 {
-    let width = sensor.batch_width().clamp(1, MOST_PER_CALL);
-    let mut group: SmallVec<[&mut SelectionEnv<E, S, X>; MOST_PER_CALL]> = SmallVec::new();
-    let mut pending = envs.into_iter().filter(|e| e.awaits_percept()).peekable();
-    while pending.peek().is_some() {
-        group.extend(pending.by_ref().take(width));
-        sense_group(sensor, &mut group);
-        for env in group.drain(..) {
-            env.extract_cues();
-        }
-    }
+    sense_waiting(sensor, envs);
 }
 
-/// One sensor call over the new stimuli of `group`, into their agents' percepts.
-fn sense_group<E, S, X>(sensor: &mut S, group: &mut [&mut SelectionEnv<E, S, X>])
+/// An agent beside the stimulus it is to perceive: an environment that has acted, a
+/// battery's lane.
+pub(crate) trait AwaitsPercept<S: Sensor> {
+    /// Whether it waits for the percept of its stimulus.
+    fn awaits_percept(&self) -> bool;
+    /// The world's stimulus and the agent's percept, for a batch's sensor to write.
+    fn stimulus_and_percept(&mut self) -> (&S::Stimulus, &mut S::Percept);
+    /// The cue frame of the percept the sensor wrote (rule 2), ending rule 7.
+    fn extract_cues(&mut self);
+}
+
+impl<E, S, X> AwaitsPercept<S> for SelectionEnv<E, S, X>
 where
-    S: BatchSensor,
+    S: Sensor,
     X: CueExtractor<S::Percept>,
     E: Environment<Action = MotorCommand, Observation = S::Stimulus>,
 {
-    let mut stimuli: SmallVec<[&S::Stimulus; MOST_PER_CALL]> = SmallVec::new();
-    let mut percepts: SmallVec<[&mut S::Percept; MOST_PER_CALL]> = SmallVec::new();
-    for env in group.iter_mut() {
-        let (stimulus, percept) = env.stimulus_and_percept();
-        stimuli.push(stimulus);
-        percepts.push(percept);
+    fn awaits_percept(&self) -> bool {
+        SelectionEnv::awaits_percept(self)
     }
-    sensor.sense_batch(&stimuli, &mut percepts);
+    fn stimulus_and_percept(&mut self) -> (&S::Stimulus, &mut S::Percept) {
+        SelectionEnv::stimulus_and_percept(self)
+    }
+    fn extract_cues(&mut self) {
+        SelectionEnv::extract_cues(self);
+    }
+}
+
+/// Rule 7 for those of `waiting` that wait for a percept: one `sensor` call per group of
+/// its batch width, then each one's cues. Allocates nothing.
+pub(crate) fn sense_waiting<'a, S, T>(sensor: &mut S, waiting: impl IntoIterator<Item = &'a mut T>)
+where
+    S: BatchSensor,
+    T: AwaitsPercept<S> + 'a,
+{
+    let width = sensor.batch_width().clamp(1, MOST_PER_CALL);
+    let mut group: SmallVec<[&mut T; MOST_PER_CALL]> = SmallVec::new();
+    let mut pending = waiting.into_iter().filter(|e| e.awaits_percept()).peekable();
+    while pending.peek().is_some() {
+        group.extend(pending.by_ref().take(width));
+        {
+            let mut stimuli: SmallVec<[&S::Stimulus; MOST_PER_CALL]> = SmallVec::new();
+            let mut percepts: SmallVec<[&mut S::Percept; MOST_PER_CALL]> = SmallVec::new();
+            for one in group.iter_mut() {
+                let (stimulus, percept) = one.stimulus_and_percept();
+                stimuli.push(stimulus);
+                percepts.push(percept);
+            }
+            sensor.sense_batch(&stimuli, &mut percepts);
+        }
+        for one in group.drain(..) {
+            one.extract_cues();
+        }
+    }
 }

@@ -1,9 +1,12 @@
 //! The framework's battery runner on a world that is not EchoVR, with a labeller of the
 //! user's that keeps what it needs (the commands executed, the contacts), with outcome labels
 //! of its own; the same results whatever the number of threads, and shards that merge into
-//! the whole.
+//! the whole; and the same again when its episodes fly side by side (`run_battery_batched`),
+//! also when an episode fails or the battery is cancelled.
 
-use brooks::battery::{run_battery, BatteryConfig, BatteryReport, EpisodeOutcome, Labeller, Verdict};
+use brooks::battery::{
+    run_battery, run_battery_batched, BatteryConfig, BatteryError, BatteryReport, EpisodeOutcome, Labeller, Verdict,
+};
 use brooks::trace::{StepRecord, TraceError};
 use brooks::{Agent, AssemblyError, BinauralEnvelope, BoxedBehavior, EpisodeRules, EpisodeSummary, Event, TraceSink};
 use brooks_arbiters::RandomChoice;
@@ -69,22 +72,26 @@ fn agent() -> Result<Toy, AssemblyError> {
     )
 }
 
-fn battery(threads: usize, shard: (u64, u64)) -> BatteryReport<Corridor> {
+/// Flies the corridor battery, one episode at a time (`lanes` `None`) or side by side.
+fn battery_in(threads: usize, shard: (u64, u64), lanes: Option<usize>) -> BatteryReport<Corridor> {
     let mut config = BatteryConfig::new(24, 5);
     config.name = "corridor".into();
     config.rules = EpisodeRules::capped(400);
     config.shard = shard;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-    pool.install(|| {
-        run_battery(
-            || ToyWorld::new(ToySpec::corridor()),
-            agent,
-            CorridorLabeller::default,
-            &config,
-            &|_| {},
-        )
+    let world = || ToyWorld::new(ToySpec::corridor());
+    pool.install(|| match lanes {
+        None => run_battery(world, agent, CorridorLabeller::default, &config, &|_| {}),
+        Some(n) => {
+            config.lanes = n;
+            run_battery_batched(world, agent, CorridorLabeller::default, &config, &|_| {})
+        }
     })
     .unwrap()
+}
+
+fn battery(threads: usize, shard: (u64, u64)) -> BatteryReport<Corridor> {
+    battery_in(threads, shard, None)
 }
 
 #[test]
@@ -118,36 +125,113 @@ fn results_do_not_depend_on_threads_or_shards() {
         BatteryReport::merge(vec![battery(2, (1, 2))]).is_err(),
         "a missing shard is refused"
     );
+    // Side by side, in lanes of any number, and in shards.
+    for (threads, lanes) in [(1, 1), (1, 5), (2, 3), (2, 0)] {
+        assert_eq!(
+            battery_in(threads, (0, 1), Some(lanes)).episodes,
+            whole.episodes,
+            "{threads} threads, {lanes} lanes"
+        );
+    }
+    let merged = BatteryReport::merge(vec![battery_in(2, (1, 2), Some(2)), battery_in(1, (0, 2), Some(4))]).unwrap();
+    assert_eq!(merged.episodes, whole.episodes);
+}
+
+/// The corridor, failing at the 30th step of every episode whose world seed is 3 mod 5.
+struct Failing {
+    world: ToyWorld,
+    fails: bool,
+    steps: u64,
+}
+
+impl brooks::Environment for Failing {
+    type Observation = BinauralEnvelope;
+    type Action = brooks::MotorCommand;
+    type Info = ToyInfo;
+
+    fn reset(&mut self, seed: u64) -> Result<(&BinauralEnvelope, ToyInfo), brooks::EnvError> {
+        (self.fails, self.steps) = (seed % 5 == 3, 0);
+        self.world.reset(seed)
+    }
+
+    fn step(
+        &mut self,
+        action: &brooks::MotorCommand,
+    ) -> Result<brooks::Transition<'_, BinauralEnvelope, ToyInfo>, brooks::EnvError> {
+        self.steps += 1;
+        if self.fails && self.steps == 30 {
+            return Err(brooks::EnvError::InvalidAction("the 30th step fails".into()));
+        }
+        self.world.step(action)
+    }
+
+    fn observation(&self) -> &BinauralEnvelope {
+        self.world.observation()
+    }
+
+    fn reference_observation(&self) -> Option<&BinauralEnvelope> {
+        self.world.reference_observation()
+    }
+}
+
+/// An episode that fails fails the battery with the same error, the lowest index's, however
+/// the episodes fly; the others still fly to their ends.
+#[test]
+fn a_failing_episode_fails_the_battery_alike_one_at_a_time_and_side_by_side() {
+    let mut config = BatteryConfig::new(40, 5);
+    config.rules = EpisodeRules::capped(400);
+    let world = || Failing {
+        world: ToyWorld::new(ToySpec::corridor()),
+        fails: false,
+        steps: 0,
+    };
+    let alone = run_battery(world, agent, CorridorLabeller::default, &config, &|_| {});
+    let Err(BatteryError::Episode { index, .. }) = &alone else {
+        panic!("no episode failed: {:?}", alone.map(|r| r.episodes.len()));
+    };
+    assert!(*index > 0, "the first failing episode is {index}");
+    for (threads, lanes) in [(1, 3), (2, 4)] {
+        config.lanes = lanes;
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let batched = pool.install(|| run_battery_batched(world, agent, CorridorLabeller::default, &config, &|_| {}));
+        assert_eq!(
+            format!("{:?}", batched.err()),
+            format!("{:?}", alone.as_ref().err()),
+            "{threads} threads, {lanes} lanes"
+        );
+    }
 }
 
 #[test]
 fn a_cancelled_battery_stops_before_its_next_episodes() {
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::sync::Arc;
-    let cancel = Arc::new(AtomicBool::new(false));
-    let mut config = BatteryConfig::new(100_000, 5);
-    config.rules = EpisodeRules::capped(400);
-    config.cancel = Some(cancel.clone());
-    let episodes = std::sync::atomic::AtomicU64::new(0);
-    // The progress callback, called after each chunk of episodes, cancels after the first.
-    let result = run_battery(
-        || ToyWorld::new(ToySpec::corridor()),
-        agent,
-        CorridorLabeller::default,
-        &config,
-        &|kept| {
+    for batched in [false, true] {
+        let cancel = Arc::new(AtomicBool::new(false));
+        let mut config = BatteryConfig::new(100_000, 5);
+        config.rules = EpisodeRules::capped(400);
+        config.cancel = Some(cancel.clone());
+        let episodes = std::sync::atomic::AtomicU64::new(0);
+        // The progress callback, called after each chunk of episodes, cancels after the first.
+        let progress = |kept| {
             episodes.store(kept, Ordering::Relaxed);
             cancel.store(true, Ordering::Relaxed);
-        },
-    );
-    assert!(
-        matches!(result, Err(brooks::battery::BatteryError::Cancelled)),
-        "{:?}",
-        result.err()
-    );
-    let ran = episodes.load(Ordering::Relaxed);
-    assert!(
-        ran > 0 && ran < 100_000,
-        "one chunk ran ({ran} episodes), then it stopped"
-    );
+        };
+        let world = || ToyWorld::new(ToySpec::corridor());
+        let result = if batched {
+            run_battery_batched(world, agent, CorridorLabeller::default, &config, &progress)
+        } else {
+            run_battery(world, agent, CorridorLabeller::default, &config, &progress)
+        };
+        assert!(
+            matches!(result, Err(BatteryError::Cancelled)),
+            "batched {batched}: {:?}",
+            result.err()
+        );
+        let ran = episodes.load(Ordering::Relaxed);
+        assert!(
+            ran > 0 && ran < 100_000,
+            "batched {batched}: one chunk ran ({ran} episodes), then it stopped"
+        );
+    }
 }

@@ -113,7 +113,42 @@ impl Behavior<DockingCues> for Search {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use brooks::{LoopStatus, SeedTree};
     use proptest::prelude::*;
+
+    /// The loop's count of calls without a flower reads the evidence over calls too: single
+    /// flower-like calls do not keep the bat from casting about, and evidence stops it.
+    #[test]
+    fn single_flower_like_calls_do_not_stop_the_casting() {
+        let mut search = Search::default();
+        let mut rng = SeedTree::new(1).rng();
+        let mut propose = |search: &mut Search, cues: &DockingCues, step: u64| {
+            let mut ctx = BehaviorContext::new(step, 0.02, LoopStatus::Active, None, &mut rng);
+            search.propose(cues, &mut ctx)
+        };
+        let single = DockingCues {
+            flower_score: 0.5,
+            flower_score_now: 1.0,
+            ..DockingCues::default()
+        };
+        let casting = search.config.circle_deg_s.to_radians();
+        let mut command = MotorCommand::STOP;
+        for step in 0..=search.config.cast_after_steps {
+            command = propose(&mut search, &single, step);
+        }
+        assert_eq!(command.angular_rad_s, casting);
+        let evidence = DockingCues {
+            flower_score: 0.95,
+            ..single
+        };
+        let step = search.config.cast_after_steps + 1;
+        assert_eq!(propose(&mut search, &evidence, step).angular_rad_s, 0.0);
+        assert_eq!(
+            propose(&mut search, &single, step + 1).angular_rad_s,
+            0.0,
+            "the count restarted"
+        );
+    }
 
     proptest! {
         /// Toward the louder ear for a flower-like echo; otherwise straight on, then the

@@ -9,7 +9,7 @@
 use super::{run_attempts, BatteryConfig, BatteryError, BatteryReport, Decisions, Episode, Kept, Labeller, Recorder};
 use crate::agent::{Agent, AssemblyError};
 use crate::arbiter::Arbiter;
-use crate::batch_env::MOST_PER_CALL;
+use crate::batch_env::{sense_waiting, AwaitsPercept};
 use crate::cue::CueExtractor;
 use crate::env::{EnvInfo, Environment};
 use crate::episode::{EpisodeRun, EpisodeSummary};
@@ -18,14 +18,10 @@ use crate::sensor::{BatchSensor, Sensor};
 use crate::trace::JsonlTrace;
 use rayon::prelude::*;
 use serde::Serialize;
-use smallvec::SmallVec;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// An episode's index, and what became of it.
 type Done<O> = (u64, Result<Option<Kept<O>>, BatteryError>);
-
-/// The lanes sensed in one call.
-type LaneGroup<'g, 'a, E, S, X, A, L> = SmallVec<[&'g mut Lane<'a, E, S, X, A, L>; MOST_PER_CALL]>;
 
 /// [`super::run_battery`] with the episodes of each thread flown side by side,
 /// `config.lanes` at a time (0: the sensor's batch width), their stimuli sensed together.
@@ -54,16 +50,17 @@ where
         n => n,
     }
     .max(1);
-    let threads = rayon::current_num_threads();
+    let threads = rayon::current_num_threads().max(1);
     run_attempts(config, loops, progress, |episodes| {
         // The threads take the chunk's episodes in turn from one counter, so that all
-        // lanes stay busy until the chunk runs out.
+        // lanes stay busy until the chunk runs out; a small chunk gets fewer lanes.
         let next = AtomicUsize::new(0);
+        let lanes = lanes.min(episodes.len().div_ceil(threads)).max(1);
         let mut results: Vec<Done<L::Outcome>> = (0..threads)
             .into_par_iter()
             .flat_map_iter(|_| {
                 let mut done = Vec::new();
-                if let Err(e) = fly(
+                fly(
                     &make_world,
                     &make_agent,
                     &make_labeller,
@@ -72,9 +69,7 @@ where
                     &next,
                     config,
                     &mut done,
-                ) {
-                    done.push((u64::MAX, Err(e)));
-                }
+                );
                 done
             })
             .collect();
@@ -83,20 +78,20 @@ where
     })
 }
 
-/// One thread's lanes, until the chunk's episodes run out; each finished (or failed)
-/// episode's result goes to `done` under its index.
+/// One thread's lanes, until the chunk's episodes run out: each episode it takes gets
+/// exactly one result in `done`, under its index (as in `run_battery`, an episode that fails
+/// or is cancelled does not stop the others).
 #[allow(clippy::too_many_arguments)]
 fn fly<E, S, X, A, L>(
     make_world: &(impl Fn() -> E + Sync),
     make_agent: &(impl Fn() -> Result<Agent<S, X, A>, AssemblyError> + Sync),
     make_labeller: &(impl Fn() -> L + Sync),
-    lanes: usize,
+    most_lanes: usize,
     episodes: &[Episode<'_>],
     next: &AtomicUsize,
     config: &BatteryConfig,
     done: &mut Vec<Done<L::Outcome>>,
-) -> Result<(), BatteryError>
-where
+) where
     E: Environment<Action = MotorCommand, Observation = S::Stimulus>,
     E::Info: EnvInfo + Serialize,
     S: BatchSensor,
@@ -106,51 +101,58 @@ where
     A: Arbiter<S::Percept, X::Frame>,
     L: Labeller<S::Percept, X::Frame, E::Info>,
 {
-    if next.load(Ordering::Relaxed) >= episodes.len() {
-        return Ok(());
-    }
-    let mut sensor = make_agent()?.into_sensor();
-    let mut lanes: Vec<Lane<'_, E, S, X, A, L>> = (0..lanes)
-        .map(|_| {
-            Ok(Lane {
-                agent: make_agent()?,
-                world: make_world(),
-                labeller: make_labeller(),
-                decisions: Decisions::default(),
-                flight: None,
-            })
+    // Built when the first episode needs them, so that a thread that finds the chunk
+    // taken builds nothing.
+    let mut sensor: Option<S> = None;
+    let mut lanes: Vec<Lane<'_, E, S, X, A, L>> = Vec::with_capacity(most_lanes);
+    let build = |sensor: &mut Option<S>| -> Result<Lane<'_, E, S, X, A, L>, AssemblyError> {
+        if sensor.is_none() {
+            *sensor = Some(make_agent()?.into_sensor());
+        }
+        Ok(Lane {
+            agent: make_agent()?,
+            world: make_world(),
+            labeller: make_labeller(),
+            decisions: Decisions::default(),
+            flight: None,
         })
-        .collect::<Result<_, AssemblyError>>()?;
+    };
     loop {
         // Idle lanes take the next episodes: reset and first percept, alone (once an
         // episode, so not worth a batch).
-        for lane in lanes.iter_mut().filter(|l| l.flight.is_none()) {
-            if let Some(episode) = episodes.get(next.fetch_add(1, Ordering::Relaxed)) {
+        'lanes: for lane in 0..most_lanes {
+            while lanes.get(lane).is_none_or(|l| l.flight.is_none()) {
+                let Some(episode) = episodes.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                    break 'lanes;
+                };
                 if config.cancelled() {
                     done.push((episode.index, Err(BatteryError::Cancelled)));
-                    return Ok(());
+                    continue;
                 }
-                if let Err(e) = lane.start(episode) {
+                if lane == lanes.len() {
+                    match build(&mut sensor) {
+                        Ok(new) => lanes.push(new),
+                        Err(e) => {
+                            done.push((episode.index, Err(BatteryError::Assembly(e))));
+                            continue;
+                        }
+                    }
+                }
+                if let Err(e) = lanes[lane].start(episode) {
                     done.push((episode.index, Err(e)));
-                    return Ok(());
                 }
             }
         }
         if lanes.iter().all(|l| l.flight.is_none()) {
-            return Ok(());
+            return;
         }
-        // Rules 3–8 in every lane; a lane whose episode ended hands in its result.
-        for lane in lanes.iter_mut() {
-            if let Some((index, result)) = lane.advance() {
-                let failed = result.is_err();
-                done.push((index, result));
-                if failed {
-                    return Ok(());
-                }
-            }
-        }
+        // Rules 3–8 in every lane; a lane whose episode ended (or failed) hands in its
+        // result and is idle.
+        done.extend(lanes.iter_mut().filter_map(Lane::advance));
         // Rule 7: the lanes still flying sense their new stimuli, a group per call.
-        sense_waiting(&mut sensor, &mut lanes);
+        if let Some(sensor) = sensor.as_mut() {
+            sense_waiting(sensor, lanes.iter_mut());
+        }
     }
 }
 
@@ -246,41 +248,23 @@ where
     }
 }
 
-impl<E: Environment, S: Sensor, X: CueExtractor<S::Percept>, A, L> Lane<'_, E, S, X, A, L> {
-    fn awaits_percept(&self) -> bool {
-        self.flight.as_ref().is_some_and(|f| f.awaits_percept)
-    }
-}
-
-/// Rule 7 for the lanes that wait for a percept: one sensor call per group of the sensor's
-/// batch width, then each agent's cues.
-fn sense_waiting<E, S, X, A, L>(sensor: &mut S, lanes: &mut [Lane<'_, E, S, X, A, L>])
+impl<E, S, X, A, L> AwaitsPercept<S> for Lane<'_, E, S, X, A, L>
 where
     E: Environment<Action = MotorCommand, Observation = S::Stimulus>,
-    S: BatchSensor,
+    S: Sensor,
     X: CueExtractor<S::Percept>,
     A: Arbiter<S::Percept, X::Frame>,
 {
-    let width = sensor.batch_width().clamp(1, MOST_PER_CALL);
-    let mut waiting = lanes.iter_mut().filter(|l| l.awaits_percept()).peekable();
-    let mut group: LaneGroup<'_, '_, E, S, X, A, L> = SmallVec::new();
-    while waiting.peek().is_some() {
-        group.extend(waiting.by_ref().take(width));
-        {
-            let mut stimuli: SmallVec<[&S::Stimulus; MOST_PER_CALL]> = SmallVec::new();
-            let mut percepts: SmallVec<[&mut S::Percept; MOST_PER_CALL]> = SmallVec::new();
-            for lane in group.iter_mut() {
-                let lane = &mut **lane;
-                stimuli.push(lane.world.observation());
-                percepts.push(lane.agent.percept_mut());
-            }
-            sensor.sense_batch(&stimuli, &mut percepts);
-        }
-        for lane in group.drain(..) {
-            lane.agent.extract_cues();
-            if let Some(flight) = lane.flight.as_mut() {
-                flight.awaits_percept = false;
-            }
+    fn awaits_percept(&self) -> bool {
+        self.flight.as_ref().is_some_and(|f| f.awaits_percept)
+    }
+    fn stimulus_and_percept(&mut self) -> (&S::Stimulus, &mut S::Percept) {
+        (self.world.observation(), self.agent.percept_mut())
+    }
+    fn extract_cues(&mut self) {
+        self.agent.extract_cues();
+        if let Some(flight) = self.flight.as_mut() {
+            flight.awaits_percept = false;
         }
     }
 }

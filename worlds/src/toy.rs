@@ -11,8 +11,8 @@
 use brooks::nalgebra::Point2;
 use brooks::spec::{StartSpec, Validate, Validator};
 use brooks::{
-    BinauralEnvelope, Body, BodyModel, BodySpec, EnvError, EnvInfo, Environment, Event, GroundTruth, MotorCommand,
-    Pose, SeedTree, Sensor, Transition,
+    BatchSensor, BinauralEnvelope, Body, BodyModel, BodySpec, EnvError, EnvInfo, Environment, Event, GroundTruth,
+    MotorCommand, Pose, SeedTree, Sensor, Transition,
 };
 use serde::{Deserialize, Serialize};
 
@@ -291,5 +291,20 @@ impl Sensor for IdealEar {
     fn sense(&mut self, stimulus: &BinauralEnvelope, percept: &mut BinauralEnvelope) {
         percept.left.clone_from(&stimulus.left);
         percept.right.clone_from(&stimulus.right);
+    }
+}
+
+/// A copy gains nothing from batching, but a batch of copies lets the toy world fly the
+/// batched runners (`brooks::battery::run_battery_batched`, `BatchSelectionEnv`), so that
+/// tests of those need no echo bank.
+impl BatchSensor for IdealEar {
+    fn batch_width(&self) -> usize {
+        4
+    }
+
+    fn sense_batch(&mut self, stimuli: &[&BinauralEnvelope], percepts: &mut [&mut BinauralEnvelope]) {
+        for (stimulus, percept) in stimuli.iter().zip(percepts.iter_mut()) {
+            self.sense(stimulus, percept);
+        }
     }
 }
