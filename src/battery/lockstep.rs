@@ -2,8 +2,9 @@
 //! senses their new stimuli with one call of a [`BatchSensor`] per group, which gives each
 //! the percept it would get alone (`specs/semantics.md`, rule 7b). An episode's seed is its
 //! index's, and a lane resets its agent and world for each episode, so the report is the
-//! one [`super::run_battery`] gives, whatever the number of threads and lanes
-//! (`worlds/tests/experiments.rs`). What it saves is the sensor's time: the cochlea runs
+//! one [`super::run_battery`] gives, whatever the number of threads and lanes, also when an
+//! episode fails or the battery is cancelled (`tests/battery.rs`, and with EchoVR
+//! `worlds/tests/experiments.rs`). What it saves is the sensor's time: the cochlea runs
 //! the recurrences of several recordings in the lanes of one SIMD register.
 
 use super::{run_attempts, BatteryConfig, BatteryError, BatteryReport, Decisions, Episode, Kept, Labeller, Recorder};
