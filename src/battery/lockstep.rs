@@ -7,7 +7,7 @@
 //! `worlds/tests/experiments.rs`). What it saves is the sensor's time: the cochlea runs
 //! the recurrences of several recordings in the lanes of one SIMD register.
 
-use super::{run_attempts, BatteryConfig, BatteryError, BatteryReport, Decisions, Episode, Kept, Labeller, Recorder};
+use super::{recorder, run_attempts, BatteryConfig, BatteryError, BatteryReport, Decisions, Episode, Kept, Labeller};
 use crate::agent::{Agent, AssemblyError};
 use crate::arbiter::Arbiter;
 use crate::batch_env::{sense_waiting, AwaitsPercept};
@@ -190,7 +190,7 @@ where
     /// Rule 0 and the first percept of `episode`.
     fn start(&mut self, episode: &'a Episode<'a>) -> Result<(), BatteryError> {
         let mut jsonl = JsonlTrace::new(Vec::new()).with_percepts(episode.percepts);
-        let mut sink = Recorder::new(
+        let mut sink = recorder(
             &mut self.decisions,
             &mut self.labeller,
             episode.trace.then_some(&mut jsonl),
@@ -222,7 +222,7 @@ where
     fn advance(&mut self) -> Option<Done<L::Outcome>> {
         let flight = self.flight.as_mut()?;
         let episode = flight.episode;
-        let mut sink = Recorder::new(
+        let mut sink = recorder(
             &mut self.decisions,
             &mut self.labeller,
             episode.trace.then_some(&mut flight.jsonl),

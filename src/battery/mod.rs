@@ -16,7 +16,7 @@ use crate::episode::{run_episode, EpisodeError, EpisodeRules, EpisodeSummary};
 use crate::motor::MotorCommand;
 use crate::seed::SeedTree;
 use crate::sensor::Sensor;
-use crate::trace::{EpisodeEnd, EpisodeHeader, JsonlTrace, StepRecord, TraceError, TraceSink};
+use crate::trace::{EpisodeHeader, JsonlTrace, StepRecord, TraceError, TraceSink};
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -619,7 +619,7 @@ impl Episode<'_> {
             source,
         };
         let mut jsonl = JsonlTrace::new(Vec::new()).with_percepts(self.percepts);
-        let mut sink = Recorder::new(decisions, labeller, self.trace.then_some(&mut jsonl));
+        let mut sink = recorder(decisions, labeller, self.trace.then_some(&mut jsonl));
         let summary =
             run_episode(agent, world, self.index, self.seed, self.rules, self.label, &mut sink).map_err(err)?;
         Ok(self.keep(&summary, labeller, decisions, jsonl))
@@ -650,63 +650,14 @@ impl Episode<'_> {
     }
 }
 
-/// What the battery records of each step, in this order: the decisions, the labeller,
-/// and the JSON Lines of a traced episode.
-struct Recorder<'a, L> {
+/// What the battery records of each step, in this order: the decisions, the labeller, and
+/// the JSON Lines of a traced episode (`None`: not traced).
+type Recorder<'a, L> = ((&'a mut Decisions, &'a mut L), Option<&'a mut JsonlTrace<Vec<u8>>>);
+
+fn recorder<'a, L>(
     decisions: &'a mut Decisions,
     labeller: &'a mut L,
     jsonl: Option<&'a mut JsonlTrace<Vec<u8>>>,
-}
-
-impl<'a, L> Recorder<'a, L> {
-    fn new(decisions: &'a mut Decisions, labeller: &'a mut L, jsonl: Option<&'a mut JsonlTrace<Vec<u8>>>) -> Self {
-        Self {
-            decisions,
-            labeller,
-            jsonl,
-        }
-    }
-}
-
-impl<P: Serialize, F: Serialize, I: Serialize, L: TraceSink<P, F, I>> TraceSink<P, F, I> for Recorder<'_, L> {
-    fn begin_episode(&mut self, header: &EpisodeHeader) -> Result<(), TraceError> {
-        TraceSink::<P, F, I>::begin_episode(self.decisions, header)?;
-        self.labeller.begin_episode(header)?;
-        match self.jsonl.as_mut() {
-            Some(j) => TraceSink::<P, F, I>::begin_episode(&mut **j, header),
-            None => Ok(()),
-        }
-    }
-    fn reset(&mut self, episode: u64, info: &I) -> Result<(), TraceError> {
-        TraceSink::<P, F, I>::reset(self.decisions, episode, info)?;
-        self.labeller.reset(episode, info)?;
-        match self.jsonl.as_mut() {
-            Some(j) => TraceSink::<P, F, I>::reset(&mut **j, episode, info),
-            None => Ok(()),
-        }
-    }
-    fn record(&mut self, record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError> {
-        self.decisions.record(record)?;
-        self.labeller.record(record)?;
-        match self.jsonl.as_mut() {
-            Some(j) => j.record(record),
-            None => Ok(()),
-        }
-    }
-    fn end_episode(&mut self, end: &EpisodeEnd) -> Result<(), TraceError> {
-        TraceSink::<P, F, I>::end_episode(self.decisions, end)?;
-        self.labeller.end_episode(end)?;
-        match self.jsonl.as_mut() {
-            Some(j) => TraceSink::<P, F, I>::end_episode(&mut **j, end),
-            None => Ok(()),
-        }
-    }
-    fn wants_percepts(&self) -> bool {
-        TraceSink::<P, F, I>::wants_percepts(self.decisions)
-            || self.labeller.wants_percepts()
-            || self
-                .jsonl
-                .as_ref()
-                .is_some_and(|j| TraceSink::<P, F, I>::wants_percepts(&**j))
-    }
+) -> Recorder<'a, L> {
+    ((decisions, labeller), jsonl)
 }

@@ -158,6 +158,25 @@ impl<P, F, I, T: TraceSink<P, F, I> + ?Sized> TraceSink<P, F, I> for &mut T {
     }
 }
 
+/// A sink that may be absent (a trace kept for some episodes only): `None` records nothing.
+impl<P, F, I, T: TraceSink<P, F, I>> TraceSink<P, F, I> for Option<T> {
+    fn begin_episode(&mut self, header: &EpisodeHeader) -> Result<(), TraceError> {
+        self.as_mut().map_or(Ok(()), |t| t.begin_episode(header))
+    }
+    fn reset(&mut self, episode: u64, info: &I) -> Result<(), TraceError> {
+        self.as_mut().map_or(Ok(()), |t| t.reset(episode, info))
+    }
+    fn record(&mut self, record: &StepRecord<'_, P, F, I>) -> Result<(), TraceError> {
+        self.as_mut().map_or(Ok(()), |t| t.record(record))
+    }
+    fn end_episode(&mut self, end: &EpisodeEnd) -> Result<(), TraceError> {
+        self.as_mut().map_or(Ok(()), |t| t.end_episode(end))
+    }
+    fn wants_percepts(&self) -> bool {
+        self.as_ref().is_some_and(|t| t.wants_percepts())
+    }
+}
+
 /// Two sinks at once (a file and an outcome labeller).
 impl<P, F, I, A: TraceSink<P, F, I>, B: TraceSink<P, F, I>> TraceSink<P, F, I> for (A, B) {
     fn begin_episode(&mut self, header: &EpisodeHeader) -> Result<(), TraceError> {
