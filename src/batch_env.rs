@@ -40,6 +40,8 @@ pub struct BatchSelectionEnv<E: Environment, S: BatchSensor, X: CueExtractor<S::
     sensor: S,
     /// The last step's results (kept from step to step, so that stepping allocates nothing).
     stepped: Vec<Stepped<E::Info>>,
+    /// The same for [`BatchSelectionEnv::step_some`]: `None` for the environments left alone.
+    some: Vec<Option<Stepped<E::Info>>>,
 }
 
 impl<E, S, X> BatchSelectionEnv<E, S, X>
@@ -54,8 +56,13 @@ where
         if envs.is_empty() {
             return Err(AssemblyError::EmptyBatch);
         }
-        let stepped = Vec::with_capacity(envs.len());
-        Ok(Self { envs, sensor, stepped })
+        let (stepped, some) = (Vec::with_capacity(envs.len()), Vec::with_capacity(envs.len()));
+        Ok(Self {
+            envs,
+            sensor,
+            stepped,
+            some,
+        })
     }
 
     pub fn len(&self) -> usize {
@@ -74,6 +81,12 @@ where
     /// Environment `index`, e.g. to read its observation or its world.
     pub fn env(&self, index: usize) -> Option<&SelectionEnv<E, S, X>> {
         self.envs.get(index)
+    }
+
+    /// Environment `index`, to change its world between episodes or phases (a curriculum's
+    /// task). Stepping it here steps it alone, with its own sensor.
+    pub fn env_mut(&mut self, index: usize) -> Option<&mut SelectionEnv<E, S, X>> {
+        self.envs.get_mut(index)
     }
 
     /// Reset environment `index` with `seed` ([`Environment::reset`] of that environment:
@@ -95,33 +108,81 @@ where
     /// world's error) the other environments still step and sense, and the first refusal is
     /// returned.
     pub fn step(&mut self, actions: &[usize]) -> Result<&[Stepped<E::Info>], BatchError> {
-        if actions.len() != self.envs.len() {
-            return Err(BatchError {
-                index: actions.len().min(self.envs.len()),
-                source: EnvError::InvalidAction(format!(
-                    "{} actions for {} environments",
-                    actions.len(),
-                    self.envs.len()
-                )),
-            });
-        }
+        self.check_actions(actions.len())?;
         self.stepped.clear();
-        let mut refused = None;
-        for (index, (env, action)) in self.envs.iter_mut().zip(actions).enumerate() {
-            match env.act(*action) {
-                Ok(stepped) => self.stepped.push(stepped),
-                Err(source) => {
-                    refused.get_or_insert(BatchError { index, source });
+        let stepped = &mut self.stepped;
+        let refused = act_and_perceive(
+            &mut self.envs,
+            &mut self.sensor,
+            actions.iter().copied().map(Some),
+            |s| {
+                if let Some(s) = s {
+                    stepped.push(s);
                 }
-            }
-        }
-        // Those that refused wait for no percept, and `perceive_all` passes them by.
-        perceive_all(&mut self.sensor, self.envs.iter_mut());
+            },
+        );
         match refused {
             Some(e) => Err(e),
             None => Ok(&self.stepped),
         }
     }
+
+    /// One action per environment, or the error that says how many there were.
+    fn check_actions(&self, actions: usize) -> Result<(), BatchError> {
+        if actions == self.envs.len() {
+            return Ok(());
+        }
+        Err(BatchError {
+            index: actions.min(self.envs.len()),
+            source: EnvError::InvalidAction(format!("{actions} actions for {} environments", self.envs.len())),
+        })
+    }
+
+    /// Step the environments whose `actions[i]` is `Some` (the others do not move) and
+    /// return what each gave, `None` for those left alone; e.g. a trainer whose other
+    /// environments spend this step on a reset. Errors as [`BatchSelectionEnv::step`].
+    pub fn step_some(&mut self, actions: &[Option<usize>]) -> Result<&[Option<Stepped<E::Info>>], BatchError> {
+        self.check_actions(actions.len())?;
+        self.some.clear();
+        let some = &mut self.some;
+        let refused = act_and_perceive(&mut self.envs, &mut self.sensor, actions.iter().copied(), |s| {
+            some.push(s);
+        });
+        match refused {
+            Some(e) => Err(e),
+            None => Ok(&self.some),
+        }
+    }
+}
+
+/// Each environment acts on its action (`None`: it stays), what it gave goes to `keep` in
+/// order (`None` for those that stayed or refused), then those that acted are sensed
+/// together. Returns the first refusal.
+fn act_and_perceive<E, S, X>(
+    envs: &mut [SelectionEnv<E, S, X>],
+    sensor: &mut S,
+    actions: impl Iterator<Item = Option<usize>>,
+    mut keep: impl FnMut(Option<Stepped<E::Info>>),
+) -> Option<BatchError>
+where
+    S: BatchSensor,
+    X: CueExtractor<S::Percept>,
+    E: Environment<Action = MotorCommand, Observation = S::Stimulus>,
+{
+    let mut refused = None;
+    for (index, (env, action)) in envs.iter_mut().zip(actions).enumerate() {
+        match action.map(|a| env.act(a)) {
+            Some(Ok(stepped)) => keep(Some(stepped)),
+            Some(Err(source)) => {
+                keep(None);
+                refused.get_or_insert(BatchError { index, source });
+            }
+            None => keep(None),
+        }
+    }
+    // Those that refused or stayed wait for no percept, and `perceive_all` passes them by.
+    perceive_all(sensor, envs.iter_mut());
+    refused
 }
 
 /// Rule 7 for many environments that have acted ([`SelectionEnv::act`]): their new stimuli

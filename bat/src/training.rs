@@ -1,18 +1,20 @@
 //! The SEN's training for the bat (docs/reference-model.md §6): the schedule and the
-//! experiments of its phases, the training environment moved through the curriculum, and the
-//! backend a schedule asks for.
+//! experiments of its phases, the training environment moved through the curriculum (alone,
+//! or `dqn.envs` of them stepped together), and the backend a schedule asks for.
 
 use crate::assembly::{Bat, TrainingEnv};
 use crate::experiments;
 use crate::BatError;
 use brooks::spec::StartSpec;
-use brooks::{BinauralEnvelope, EnvError, Environment, Transition};
+use brooks::{BatchSelectionEnv, BinauralEnvelope, EnvError, Environment, Transition};
 use brooks_sen::config::{BackendKind, TrainingSpec};
 use brooks_sen::native::NativeBackend;
 use brooks_sen::network::{Backend, Weights};
-use brooks_sen::train::Curriculum;
+use brooks_sen::train::{Curriculum, Outcome, VecCurriculum};
+use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoInfo;
+use brooks_worlds::echo_vr::EchoVr;
 use brooks_worlds::experiment::{ExperimentSpec, Task};
 use std::path::Path;
 use std::sync::Arc;
@@ -181,5 +183,98 @@ impl Curriculum for CurriculumEnv {
         if let Some((task, start)) = self.phases.get(phase) {
             self.env.world_mut().set_task(task, start);
         }
+    }
+}
+
+/// `n` training environments moved through the curriculum and stepped together
+/// ([`BatchSelectionEnv`]): each step's echoes are sensed by one cochlea call, up to four
+/// recordings in its SIMD lanes. Environment `i` gives the bits a [`CurriculumEnv`] gives for
+/// the same phases, seeds and actions (`bat/tests/selection_env.rs`).
+pub struct BatchCurriculumEnv {
+    batch: BatchSelectionEnv<EchoVr, Cochlea, crate::assembly::BatCues>,
+    phases: Vec<(Task, StartSpec)>,
+}
+
+impl BatchCurriculumEnv {
+    /// `n` environments of `phases` (resolved up front, as [`CurriculumEnv::new`]).
+    pub fn new(bat: &Bat, phases: &[ExperimentSpec], bank: Arc<EchoBank>, n: usize) -> Result<Self, BatError> {
+        let envs = (0..n)
+            .map(|_| CurriculumEnv::new(bat, phases, bank.clone()))
+            .collect::<Result<Vec<_>, _>>()?;
+        let resolved = envs.first().map(|e| e.phases.clone()).unwrap_or_default();
+        let envs = envs.into_iter().map(|e| e.env).collect();
+        let batch = BatchSelectionEnv::new(envs, Cochlea::default()).map_err(BatError::from)?;
+        Ok(Self {
+            batch,
+            phases: resolved,
+        })
+    }
+}
+
+impl VecCurriculum for BatchCurriculumEnv {
+    type Observation = BinauralEnvelope;
+
+    fn num_envs(&self) -> usize {
+        self.batch.len()
+    }
+
+    fn set_phase_of(&mut self, env: usize, phase: usize) {
+        if let (Some((task, start)), Some(e)) = (self.phases.get(phase), self.batch.env_mut(env)) {
+            e.world_mut().set_task(task, start);
+        }
+    }
+
+    fn reset_env(&mut self, env: usize, seed: u64) -> Result<&BinauralEnvelope, EnvError> {
+        self.batch.reset(env, seed).map_err(|e| e.source)?;
+        Ok(self.observation_of(env))
+    }
+
+    fn step_envs(&mut self, actions: &[Option<usize>], outcomes: &mut [Outcome]) -> Result<(), EnvError> {
+        let stepped = self.batch.step_some(actions).map_err(|e| e.source)?;
+        for (outcome, stepped) in outcomes.iter_mut().zip(stepped) {
+            if let Some(s) = stepped {
+                *outcome = Outcome {
+                    reward: s.reward,
+                    terminated: s.terminated,
+                    truncated: s.truncated,
+                };
+            }
+        }
+        Ok(())
+    }
+
+    fn observation_of(&self, env: usize) -> &BinauralEnvelope {
+        // The batch is never empty (`BatchSelectionEnv::new`); past its end, the last one's.
+        let envs = self.batch.envs();
+        envs[env.min(envs.len().saturating_sub(1))].observation()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The four-environment schedule is the faithful one with four environments: every count
+    /// of iterations divided by four (so every phase and evaluation sees as many environment
+    /// steps), every other field the same.
+    #[test]
+    fn the_four_environment_schedule_is_the_faithful_one_over_four() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../specs/experiments");
+        let faithful = Schedule::load(&root.join("foraging-train.toml")).unwrap().spec;
+        let four = Schedule::load(&root.join("foraging-train-4envs.toml")).unwrap().spec;
+        assert_eq!((faithful.dqn.envs, four.dqn.envs), (1, 4));
+        let mut scaled = four.clone();
+        scaled.dqn.envs = 1;
+        scaled.max_iterations *= 4;
+        scaled.checkpoint_every *= 4;
+        scaled.evaluation.every *= 4;
+        for phase in &mut scaled.phases {
+            phase.iterations = phase.iterations.map(|n| n * 4);
+        }
+        scaled.name = faithful.name.clone();
+        scaled.description = faithful.description.clone();
+        scaled.paper = faithful.paper.clone();
+        assert_eq!(scaled, faithful);
+        assert_eq!(four.dqn.capacity_per_env(), 125_000);
     }
 }

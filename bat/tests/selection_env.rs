@@ -147,3 +147,82 @@ fn the_curriculum_env_steps_as_the_trainers_env_in_every_phase() {
         }
     }
 }
+
+/// Five training environments stepped together (a group of four in the cochlea's lanes and one
+/// alone), each now and then left still, reset or moved to another phase, give each one's
+/// bits stepped alone: observations, rewards and flags over several hundred steps.
+#[test]
+fn the_batch_curriculum_env_gives_each_env_the_bits_it_gives_alone() {
+    use brooks::{Environment, SeedTree};
+    use brooks_bat::training::{BatchCurriculumEnv, CurriculumEnv};
+    use brooks_sen::train::{Curriculum, Outcome, VecCurriculum};
+    use rand::Rng as _;
+    const N: usize = 5;
+    let bat = Bat::reference().unwrap();
+    let schedule = Schedule::embedded().unwrap();
+    let bank = BankSpec::Procedural.open(&bat.catalog.classes, 1).unwrap();
+    let mut batch = BatchCurriculumEnv::new(&bat, &schedule.phases, bank.clone(), N).unwrap();
+    let mut alone: Vec<CurriculumEnv> = (0..N)
+        .map(|_| CurriculumEnv::new(&bat, &schedule.phases, bank.clone()).unwrap())
+        .collect();
+    assert_eq!(batch.num_envs(), N);
+    let mut rng = SeedTree::new(21).rng();
+    let bits = |e: &brooks::BinauralEnvelope| e.left.iter().chain(&e.right).map(|v| v.to_bits()).collect::<Vec<_>>();
+    let mut seed = 0u64;
+    let mut reset = |i: usize, batch: &mut BatchCurriculumEnv, alone: &mut [CurriculumEnv], rng: &mut brooks::Rng| {
+        let phase = rng.gen_range(0..3usize);
+        batch.set_phase_of(i, phase);
+        alone[i].set_phase(phase);
+        seed += 1;
+        let ours = bits(batch.reset_env(i, seed).unwrap());
+        assert_eq!(ours, bits(alone[i].reset(seed).unwrap().0), "env {i}: reset {seed}");
+    };
+    for i in 0..N {
+        reset(i, &mut batch, &mut alone, &mut rng);
+    }
+    let (mut actions, mut outcomes) = (vec![None; N], vec![Outcome::default(); N]);
+    let (mut steps, mut episodes_ended) = (0, 0);
+    for t in 0..400 {
+        for a in actions.iter_mut() {
+            // One step in six, an environment stays still.
+            *a = (rng.gen_range(0..6) > 0).then(|| rng.gen_range(0..2usize));
+        }
+        outcomes.fill(Outcome {
+            reward: f64::NAN,
+            ..Outcome::default()
+        });
+        batch.step_envs(&actions, &mut outcomes).unwrap();
+        for i in 0..N {
+            let Some(action) = actions[i] else {
+                assert!(
+                    outcomes[i].reward.is_nan(),
+                    "env {i} step {t}: a still env's outcome is left alone"
+                );
+                continue;
+            };
+            steps += 1;
+            let s = alone[i].step(&action).unwrap();
+            let expected = Outcome {
+                reward: s.reward,
+                terminated: s.terminated,
+                truncated: s.truncated,
+            };
+            assert_eq!(outcomes[i], expected, "env {i} step {t}");
+            assert_eq!(bits(batch.observation_of(i)), bits(s.observation), "env {i} step {t}");
+            if s.terminated || s.truncated {
+                episodes_ended += 1;
+                reset(i, &mut batch, &mut alone, &mut rng);
+            }
+        }
+        // Now and then an environment moves to another phase in the middle of its episode.
+        if t % 37 == 0 {
+            let (i, phase) = (rng.gen_range(0..N), rng.gen_range(0..3usize));
+            batch.set_phase_of(i, phase);
+            alone[i].set_phase(phase);
+        }
+    }
+    assert!(
+        steps > 1500 && episodes_ended > 0,
+        "{steps} steps, {episodes_ended} episodes ended"
+    );
+}

@@ -4,7 +4,7 @@
 
 use brooks::{Environment, SeedTree};
 use brooks_bat::assembly::TrainingEnv;
-use brooks_bat::training::{CurriculumEnv, Schedule};
+use brooks_bat::training::{BatchCurriculumEnv, CurriculumEnv, Schedule};
 use brooks_bat::{experiments, BankSpec, Bat};
 use rand::Rng as _;
 use serde_json::json;
@@ -131,12 +131,22 @@ fn train(a: &TrainBenchArgs) -> Result<(), Box<dyn Error>> {
     let weights = Weights::initial(&spec.architecture, SeedTree::new(a.seed).child("sen"));
     let backend = NativeBackend::new(weights.clone(), spec.dqn.adam);
     let dir = std::env::temp_dir().join(format!("brooks-bench-train-{}", std::process::id()));
-    let mut trainer = Trainer::new(spec.clone(), schedule.text.clone(), a.seed, make()?, make()?, backend);
-    // Warm up (and build the bank's cells), then time whole iterations.
-    trainer.run(a.iterations, &dir, &mut ())?;
-    let started = Instant::now();
-    trainer.run(2 * a.iterations, &dir, &mut ())?;
-    let ms_per_iteration = 1e3 * started.elapsed().as_secs_f64() / a.iterations.max(1) as f64;
+    let (text, envs) = (schedule.text.clone(), spec.dqn.envs);
+    let ms_per_iteration = match envs {
+        1 => time_iterations(
+            Trainer::new(spec.clone(), text, a.seed, make()?, make()?, backend)?,
+            a.iterations,
+            &dir,
+        )?,
+        n => {
+            let batch = BatchCurriculumEnv::new(&bat, &schedule.phases, bank.clone(), n)?;
+            time_iterations(
+                Trainer::new(spec.clone(), text, a.seed, batch, make()?, backend)?,
+                a.iterations,
+                &dir,
+            )?
+        }
+    };
     let _ = std::fs::remove_dir_all(&dir);
     // Gradient steps alone, on a fixed batch.
     let mut backend = NativeBackend::new(weights, spec.dqn.adam);
@@ -184,16 +194,36 @@ fn train(a: &TrainBenchArgs) -> Result<(), Box<dyn Error>> {
         }
     }
     let env_us_per_step = 1e6 * started.elapsed().as_secs_f64() / 5000.0;
+    let env_steps_per_s = 1e3 * envs as f64 / ms_per_iteration;
     println!(
-        "batch {}: {ms_per_iteration:.2} ms per iteration, {ms_per_gradient_step:.2} ms per gradient step (with the target forward), {us_per_forward:.1} µs per single forward, {env_us_per_step:.0} µs per env step; {:.0} iterations/s",
+        "batch {}, {envs} env(s): {ms_per_iteration:.2} ms per iteration, {ms_per_gradient_step:.2} ms per gradient step (with the target forward), {us_per_forward:.1} µs per single forward, {env_us_per_step:.0} µs per env step; {:.0} iterations/s, {env_steps_per_s:.0} env steps/s collected",
         a.batch,
         1e3 / ms_per_iteration
     );
     if a.json {
         println!(
             "{}",
-            json!({ "ms_per_iteration": ms_per_iteration, "ms_per_gradient_step": ms_per_gradient_step, "env_us_per_step": env_us_per_step, "us_per_single_forward": us_per_forward })
+            json!({ "ms_per_iteration": ms_per_iteration, "ms_per_gradient_step": ms_per_gradient_step, "env_us_per_step": env_us_per_step, "us_per_single_forward": us_per_forward, "envs": envs, "env_steps_per_s": env_steps_per_s })
         );
     }
     Ok(())
+}
+
+/// Milliseconds per iteration of `trainer`: `iterations` to warm up (and build the bank's
+/// cells), then as many timed.
+fn time_iterations<C, B, V>(
+    mut trainer: brooks_sen::train::Trainer<C, B, V>,
+    iterations: u64,
+    dir: &std::path::Path,
+) -> Result<f64, Box<dyn Error>>
+where
+    C: brooks_sen::train::VecCurriculum,
+    B: brooks_sen::network::Backend,
+    V: brooks_sen::train::Curriculum + Send,
+    V::Observation: brooks::Features,
+{
+    trainer.run(iterations, dir, &mut ())?;
+    let started = Instant::now();
+    trainer.run(2 * iterations, dir, &mut ())?;
+    Ok(1e3 * started.elapsed().as_secs_f64() / iterations.max(1) as f64)
 }

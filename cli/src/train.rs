@@ -3,12 +3,12 @@
 //! metrics and the final policy file in DIR.
 
 use brooks::Features;
-use brooks_bat::training::{CurriculumEnv, Schedule};
+use brooks_bat::training::{BatchCurriculumEnv, CurriculumEnv, Schedule};
 use brooks_bat::{BankSpec, Bat};
 use brooks_docking::training::DockingCurriculumEnv;
 use brooks_sen::network::{Net, Weights};
 use brooks_sen::policy::{self, PolicyMeta};
-use brooks_sen::train::{Curriculum, Evaluation, Observer, Trainer};
+use brooks_sen::train::{Curriculum, Evaluation, Observer, Trainer, VecCurriculum};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::collections::BTreeMap;
 use std::error::Error;
@@ -79,31 +79,53 @@ pub fn run(args: &TrainArgs) -> Result<(), Box<dyn Error>> {
     if docking {
         let nectar = brooks_docking::NectarBat::new()?;
         let bank = args.bank.open(&nectar.catalog.classes, args.bank_seed)?;
-        let env = DockingCurriculumEnv::new(&nectar, &schedule.phases, bank.clone())?;
-        let eval_env = DockingCurriculumEnv::new(&nectar, &schedule.phases, bank)?;
+        // The spec's `dqn.envs` to collect from, and one more (the last) to evaluate on.
+        let mut envs = Vec::with_capacity(schedule.spec.dqn.envs + 1);
+        for _ in 0..=schedule.spec.dqn.envs {
+            envs.push(DockingCurriculumEnv::new(&nectar, &schedule.phases, bank.clone())?);
+        }
         let observation = brooks_docking::training::observation(&nectar.blank_percept());
-        return train(args, schedule, env, eval_env, observation);
+        let eval_env = envs.pop().ok_or("no evaluation environment")?;
+        return match envs.len() {
+            1 => {
+                let env = envs.pop().ok_or("no training environment")?;
+                train(args, env, eval_env, observation, schedule)
+            }
+            // The nectar bat's environments step one after the other.
+            _ => train(args, envs, eval_env, observation, schedule),
+        };
     }
     let bat = Bat::reference()?;
     let bank = args.bank.open(&bat.catalog.classes, args.bank_seed)?;
     bank.warm()?;
-    let env = CurriculumEnv::new(&bat, &schedule.phases, bank.clone())?;
-    let eval_env = CurriculumEnv::new(&bat, &schedule.phases, bank)?;
-    train(args, schedule, env, eval_env, brooks_bat::policy::observation())
+    let eval_env = CurriculumEnv::new(&bat, &schedule.phases, bank.clone())?;
+    let observation = brooks_bat::policy::observation();
+    match schedule.spec.dqn.envs {
+        1 => {
+            let env = CurriculumEnv::new(&bat, &schedule.phases, bank)?;
+            train(args, env, eval_env, observation, schedule)
+        }
+        // The bat's environments step together, their echoes sensed in one cochlea call.
+        n => {
+            let envs = BatchCurriculumEnv::new(&bat, &schedule.phases, bank, n)?;
+            train(args, envs, eval_env, observation, schedule)
+        }
+    }
 }
 
-/// Train on `env` (evaluating on `eval_env`) as `schedule` says, and write the policy file
-/// with `observation` as its description of the features.
-fn train<E>(
+/// Train on `envs` (the spec's `dqn.envs` of them; evaluating on `eval_env`) as `schedule`
+/// says, and write the policy file with `observation` as its description of the features.
+fn train<C, V>(
     args: &TrainArgs,
-    schedule: Schedule,
-    env: E,
-    eval_env: E,
+    envs: C,
+    eval_env: V,
     observation: serde_json::Value,
+    schedule: Schedule,
 ) -> Result<(), Box<dyn Error>>
 where
-    E: Curriculum + Send,
-    E::Observation: Features,
+    C: VecCurriculum,
+    V: Curriculum + Send,
+    V::Observation: Features,
 {
     let spec = schedule.spec.clone();
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
@@ -115,11 +137,11 @@ where
             spec.clone(),
             schedule.text.clone(),
             &dir.join("checkpoint"),
-            env,
+            envs,
             eval_env,
             backend,
         )?,
-        None => Trainer::new(spec.clone(), schedule.text.clone(), args.seed, env, eval_env, backend),
+        None => Trainer::new(spec.clone(), schedule.text.clone(), args.seed, envs, eval_env, backend)?,
     };
     let until = args.iterations.unwrap_or(spec.max_iterations).min(spec.max_iterations);
     let metrics = std::fs::OpenOptions::new()

@@ -10,7 +10,11 @@ fn fixture(name: &str) -> PathBuf {
 }
 
 fn train(out: &Path, iterations: u64, resume: Option<&Path>) {
-    let spec = fixture("tiny-train.toml");
+    train_on("tiny-train.toml", out, iterations, resume);
+}
+
+fn train_on(spec: &str, out: &Path, iterations: u64, resume: Option<&Path>) {
+    let spec = fixture(spec);
     let mut cmd = brooks();
     cmd.args([
         "train",
@@ -28,6 +32,33 @@ fn train(out: &Path, iterations: u64, resume: Option<&Path>) {
     }
     let result = cmd.output().unwrap();
     assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+}
+
+/// `dqn.envs = 5`: the bat's environments stepped together, one ring per environment in the
+/// checkpoint, and a resume in the middle of their episodes gives the straight run's bytes.
+#[test]
+fn training_from_five_environments_resumes_bit_identically() {
+    let dir = tempfile::tempdir().unwrap();
+    let straight = dir.path().join("straight");
+    let halves = dir.path().join("halves");
+    train_on("tiny-train-envs.toml", &straight, 300, None);
+    train_on("tiny-train-envs.toml", &halves, 170, None);
+    train_on("tiny-train-envs.toml", &halves, 300, Some(&halves));
+    for env in 1..5 {
+        let ring = straight.join(format!("checkpoint/replay-{env}.bin"));
+        assert!(ring.is_file(), "{} is missing", ring.display());
+    }
+    assert!(!straight.join("checkpoint/replay-5.bin").exists());
+    let state: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(halves.join("checkpoint/state.json")).unwrap()).unwrap();
+    assert_eq!(state["other_envs"].as_array().map(Vec::len), Some(4));
+    let a = std::fs::read(straight.join("policy.safetensors")).unwrap();
+    let b = std::fs::read(halves.join("policy.safetensors")).unwrap();
+    assert!(a == b, "resumed training differs from straight training");
+    // Five environments are not one: the same seed gives another policy.
+    let one = dir.path().join("one");
+    train(&one, 300, None);
+    assert!(std::fs::read(one.join("policy.safetensors")).unwrap() != a);
 }
 
 #[test]

@@ -88,8 +88,12 @@ pub struct TrainerState {
     pub online: Weights,
     pub target: Weights,
     pub optimizer: OptimizerState,
-    /// `None` when the next iteration starts with a reset.
+    /// `None` when the next iteration starts with a reset. Of the first environment a run
+    /// collects from (the only one of a faithful run).
     pub current: Option<EpisodeProgress>,
+    /// The same for the run's other environments (`dqn.envs` above 1), in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub other_envs: Vec<Option<EpisodeProgress>>,
     /// Iteration at which the early stop fired, if it did.
     pub stopped_at: Option<u64>,
     /// Loss summed since the last evaluation, and the number of gradient steps in it.
@@ -99,13 +103,24 @@ pub struct TrainerState {
     pub seconds: f64,
 }
 
-/// Write a checkpoint into `dir` (created if needed).
-pub fn save(dir: &Path, state: &TrainerState, replay: &Replay) -> Result<(), CheckpointError> {
+/// The file of environment `env`'s replay ring: `replay.bin` for the first (the whole buffer
+/// of a faithful run), `replay-1.bin`, `replay-2.bin`, … for the others.
+pub fn replay_file(env: usize) -> String {
+    match env {
+        0 => "replay.bin".to_owned(),
+        _ => format!("replay-{env}.bin"),
+    }
+}
+
+/// Write a checkpoint into `dir` (created if needed): `state` and one ring per environment.
+pub fn save(dir: &Path, state: &TrainerState, replays: &[Replay]) -> Result<(), CheckpointError> {
     std::fs::create_dir_all(dir).map_err(|source| CheckpointError::Io {
         path: dir.to_path_buf(),
         source,
     })?;
-    write_atomically(&dir.join("replay.bin"), &replay.encode())?;
+    for (env, replay) in replays.iter().enumerate() {
+        write_atomically(&dir.join(replay_file(env)), &replay.encode())?;
+    }
     let path = dir.join("state.json");
     let json = serde_json::to_vec(state).map_err(|source| CheckpointError::State {
         path: path.clone(),
@@ -114,8 +129,9 @@ pub fn save(dir: &Path, state: &TrainerState, replay: &Replay) -> Result<(), Che
     write_atomically(&path, &json)
 }
 
-/// Read a checkpoint from `dir` (its files must decode; [`check`] says whether it fits a run).
-pub fn load(dir: &Path) -> Result<(TrainerState, Replay), CheckpointError> {
+/// Read a checkpoint from `dir`: the state and the rings of as many environments as it
+/// records (its files must decode; [`check`] says whether it fits a run).
+pub fn load(dir: &Path) -> Result<(TrainerState, Vec<Replay>), CheckpointError> {
     let read = |path: PathBuf| std::fs::read(&path).map_err(|source| CheckpointError::Io { path, source });
     let state_path = dir.join("state.json");
     let bytes = read(state_path.clone())?;
@@ -123,9 +139,13 @@ pub fn load(dir: &Path) -> Result<(TrainerState, Replay), CheckpointError> {
         path: state_path,
         source,
     })?;
-    let replay_path = dir.join("replay.bin");
-    let replay = Replay::decode(&read(replay_path.clone())?).ok_or(CheckpointError::Replay { path: replay_path })?;
-    Ok((state, replay))
+    let replays = (0..=state.other_envs.len())
+        .map(|env| {
+            let path = dir.join(replay_file(env));
+            Replay::decode(&read(path.clone())?).ok_or(CheckpointError::Replay { path })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((state, replays))
 }
 
 /// What a run expects of a checkpoint it resumes.
@@ -135,12 +155,19 @@ pub struct Expected<'a> {
     pub replay_capacity: usize,
     /// Phases of the curriculum.
     pub phases: usize,
+    /// Environments the run collects from (`dqn.envs`); `replay_capacity` is each one's.
+    pub envs: usize,
 }
 
 /// Refuse a checkpoint that decodes but does not fit the run: networks of another shape,
 /// Adam moments of another length, a replay buffer of another width or capacity, an episode
-/// under way with an action or a phase the run does not have.
-pub fn check(dir: &Path, state: &TrainerState, replay: &Replay, expected: Expected<'_>) -> Result<(), CheckpointError> {
+/// under way with an action or a phase the run does not have, another number of environments.
+pub fn check(
+    dir: &Path,
+    state: &TrainerState,
+    replays: &[Replay],
+    expected: Expected<'_>,
+) -> Result<(), CheckpointError> {
     let fail = |file: &str, reason: String| {
         Err(CheckpointError::Inconsistent {
             path: dir.join(file),
@@ -168,15 +195,28 @@ pub fn check(dir: &Path, state: &TrainerState, replay: &Replay, expected: Expect
             format!("Adam's moments have {m} and {v} values for {parameters} parameters"),
         );
     }
-    let (capacity, width) = (replay.capacity(), replay.width());
-    if width != architecture.inputs || capacity != expected.replay_capacity {
-        let (wanted_capacity, wanted_width) = (expected.replay_capacity, architecture.inputs);
+    if replays.len() != expected.envs {
         return fail(
-            "replay.bin",
-            format!("a buffer of {capacity} transitions of {width} values, the spec asks {wanted_capacity} of {wanted_width}"),
+            "state.json",
+            format!(
+                "written by a run of {} environments, the spec asks {}",
+                replays.len(),
+                expected.envs
+            ),
         );
     }
-    if let Some(progress) = &state.current {
+    for (env, replay) in replays.iter().enumerate() {
+        let (capacity, width) = (replay.capacity(), replay.width());
+        if width != architecture.inputs || capacity != expected.replay_capacity {
+            let (wanted_capacity, wanted_width) = (expected.replay_capacity, architecture.inputs);
+            return fail(
+                &replay_file(env),
+                format!("a buffer of {capacity} transitions of {width} values, the spec asks {wanted_capacity} of {wanted_width}"),
+            );
+        }
+    }
+    let under_way = std::iter::once(&state.current).chain(&state.other_envs).flatten();
+    for progress in under_way {
         let (actions, phases) = (architecture.actions, expected.phases);
         let bad_phase = |p: u8| usize::from(p) >= phases;
         if progress.reset_phase.is_some_and(bad_phase)

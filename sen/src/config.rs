@@ -66,11 +66,36 @@ pub struct DqnConfig {
     /// iteration counts match the reference's 930k: faithful true.
     #[serde(default = "yes")]
     pub reset_iteration: bool,
+    /// Environments collected from per iteration (1: faithful). With N, every iteration
+    /// steps (or resets) each of N environments once, stepped together so that their echoes
+    /// are sensed in one cochlea call, then takes one gradient step, as Stable-Baselines3's
+    /// DQN with N environments and `train_freq = 1`. Iterations, phases, evaluations and
+    /// ε stay counted in iterations, so a schedule for N environments gives its phases 1/N
+    /// of the faithful iterations to see the same number of steps. Each environment keeps
+    /// its own ring of `replay_capacity / N` (rounded up) transitions, and batches are
+    /// drawn uniformly from all of them together.
+    #[serde(default = "one")]
+    pub envs: usize,
 }
 
 fn yes() -> bool {
     true
 }
+
+fn one() -> usize {
+    1
+}
+
+impl DqnConfig {
+    /// Transitions each environment's ring keeps: `replay_capacity` shared out over `envs`,
+    /// rounded up (all of it with one environment).
+    pub fn capacity_per_env(&self) -> usize {
+        self.replay_capacity.max(1).div_ceil(self.envs.max(1))
+    }
+}
+
+/// The most environments a run collects from (`dqn.envs`).
+pub const MOST_ENVS: usize = 64;
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -173,6 +198,9 @@ impl Validate for TrainingSpec {
                 "must hold at least one batch".into()
             });
             v.require("batch_size", d.batch_size > 0, || "must be at least 1".into());
+            v.require("envs", (1..=MOST_ENVS).contains(&d.envs), || {
+                format!("must be from 1 to {MOST_ENVS}")
+            });
             v.within("gamma", d.gamma, 0.0, 1.0);
             v.nested("adam", |v| {
                 v.within("learning_rate", d.adam.learning_rate, 1e-12, 1.0);
@@ -255,6 +283,7 @@ mod tests {
                 double_dqn: false,
                 timeouts_terminal: true,
                 reset_iteration: true,
+                envs: 1,
             },
             evaluation: EvaluationConfig {
                 every: 10,

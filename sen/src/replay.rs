@@ -26,6 +26,49 @@ pub struct Replay {
     open: Option<usize>,
 }
 
+/// `size` transitions drawn uniformly with replacement from all of `replays` together (the
+/// rings of the environments a run collects from), as if their slots were one list in the
+/// order given: a slot drawn uniformly, drawn again when no transition leaves it. One ring
+/// draws exactly what [`Replay::sample`] draws. Returns false when no ring has a transition.
+pub fn sample_from(replays: &[Replay], size: usize, rng: &mut Rng, batch: &mut Batch) -> bool {
+    let slots: usize = replays.iter().map(|r| r.valid.len()).sum();
+    if !replays.iter().any(|r| r.valid.contains(&true)) {
+        return false;
+    }
+    batch.observations.clear();
+    batch.next_observations.clear();
+    batch.actions.clear();
+    batch.rewards.clear();
+    batch.ends.clear();
+    while batch.actions.len() < size {
+        let mut k = rng.gen_range(0..slots);
+        let Some(ring) = replays.iter().find(|r| {
+            let inside = k < r.valid.len();
+            if !inside {
+                k -= r.valid.len();
+            }
+            inside
+        }) else {
+            continue;
+        };
+        if !ring.valid[k] {
+            continue;
+        }
+        let (w, n) = (ring.width, ring.valid.len());
+        let next = if n < ring.slots() { k + 1 } else { (k + 1) % n };
+        batch
+            .observations
+            .extend_from_slice(&ring.observations[k * w..(k + 1) * w]);
+        batch
+            .next_observations
+            .extend_from_slice(&ring.observations[next * w..(next + 1) * w]);
+        batch.actions.push(ring.actions[k]);
+        batch.rewards.push(ring.rewards[k]);
+        batch.ends.push(ring.ends[k]);
+    }
+    true
+}
+
 /// A sampled batch, row-major.
 #[derive(Clone, Debug, Default)]
 pub struct Batch {
@@ -116,34 +159,7 @@ impl Replay {
 
     /// `size` transitions drawn uniformly with replacement. Returns false when there is none.
     pub fn sample(&self, size: usize, rng: &mut Rng, batch: &mut Batch) -> bool {
-        if self.transitions() == 0 {
-            return false;
-        }
-        let w = self.width;
-        batch.observations.clear();
-        batch.next_observations.clear();
-        batch.actions.clear();
-        batch.rewards.clear();
-        batch.ends.clear();
-        let n = self.valid.len();
-        while batch.actions.len() < size {
-            let k = rng.gen_range(0..n);
-            if !self.valid[k] {
-                continue;
-            }
-            let next = (k + 1) % n.max(1);
-            let next = if n < self.slots() { k + 1 } else { next };
-            batch
-                .observations
-                .extend_from_slice(&self.observations[k * w..(k + 1) * w]);
-            batch
-                .next_observations
-                .extend_from_slice(&self.observations[next * w..(next + 1) * w]);
-            batch.actions.push(self.actions[k]);
-            batch.rewards.push(self.rewards[k]);
-            batch.ends.push(self.ends[k]);
-        }
-        true
+        sample_from(std::slice::from_ref(self), size, rng, batch)
     }
 
     /// A compact encoding for checkpoints: observations are sparse (most envelope bins are
@@ -310,6 +326,52 @@ mod tests {
                 Replay::decode(&bad.encode()).is_none(),
                 "reward {reward}, value {value}"
             );
+        }
+    }
+
+    proptest::proptest! {
+        /// Rings filled as a run of several environments fills them (each ring its own
+        /// environment's episodes, of any length, wrapping at any capacity): every transition
+        /// drawn from all of them together links two consecutive observations of one episode
+        /// of one environment, and every ring with a transition is drawn from.
+        #[test]
+        fn transitions_drawn_from_several_rings_never_cross_rings_or_episodes(
+            capacity in 1usize..40,
+            episodes in proptest::collection::vec(proptest::collection::vec(1usize..12, 1..6), 1..5),
+            seed in 0u64..1000,
+        ) {
+            // Enough that a ring holding one of the at most 4 × 39 transitions is missed
+            // with a chance below 1e-11.
+            const DRAWS: usize = 4000;
+            // An observation names its ring, episode and step: [ring, episode, step, 0].
+            let rings: Vec<Replay> = episodes
+                .iter()
+                .enumerate()
+                .map(|(ring, lengths)| {
+                    let mut r = Replay::new(capacity, 4);
+                    for (episode, &steps) in lengths.iter().enumerate() {
+                        let o = |step: usize| [ring as f32, episode as f32, step as f32, 0.0];
+                        r.start_episode(&o(0));
+                        for step in 1..=steps {
+                            r.push_step(0, step as f32, &o(step), step == steps, step == steps);
+                        }
+                    }
+                    r
+                })
+                .collect();
+            let mut b = Batch::default();
+            proptest::prop_assert!(sample_from(&rings, DRAWS, &mut SeedTree::new(seed).rng(), &mut b));
+            let mut seen = vec![false; rings.len()];
+            for i in 0..DRAWS {
+                let (from, to) = (&b.observations[4 * i..4 * i + 4], &b.next_observations[4 * i..4 * i + 4]);
+                proptest::prop_assert_eq!((from[0], from[1]), (to[0], to[1]));
+                proptest::prop_assert_eq!(to[2], from[2] + 1.0);
+                proptest::prop_assert_eq!(b.rewards[i], to[2]);
+                seen[from[0] as usize] = true;
+            }
+            for (ring, r) in rings.iter().enumerate() {
+                proptest::prop_assert_eq!(seen[ring], r.transitions() > 0, "ring {}", ring);
+            }
         }
     }
 }

@@ -6,12 +6,14 @@
 //! batch 1024; Adam 1e-4 (0.9, 0.999, 1e-7); γ = 0.999; squared TD error; target copied after
 //! every step; one environment step and one gradient step per iteration; an extra iteration
 //! for each reset; time-outs end the bootstrap. Options (ε decay, Huber, target period and τ,
-//! batch size, Double DQN, dueling head) are named fields of the spec.
+//! batch size, Double DQN, dueling head, N environments per iteration) are named fields of
+//! the spec. The environments are a [`VecCurriculum`]: one [`Curriculum`] in the faithful
+//! run, several stepped together with `dqn.envs`.
 
 use crate::checkpoint::{self, EpisodeProgress, TrainerState};
 use crate::config::TrainingSpec;
 use crate::network::{Backend, Net};
-use crate::replay::{Batch, Replay};
+use crate::replay::{self, Batch, Replay};
 use brooks::{EnvError, Environment, Features, SeedTree};
 use rand::Rng as _;
 use serde::{Deserialize, Serialize};
@@ -27,6 +29,8 @@ pub enum TrainError {
     Checkpoint(#[from] checkpoint::CheckpointError),
     #[error("{0}")]
     Resume(String),
+    #[error("the training spec collects from {spec} environments (dqn.envs), the run was given {given}")]
+    Envs { spec: usize, given: usize },
 }
 
 /// An environment the trainer can move through the curriculum.
@@ -92,6 +96,108 @@ pub trait Curriculum: Environment<Action = usize> {
     /// Switch to phase `phase`'s task. Takes effect immediately (the reference switches in
     /// the middle of an episode, with no forced reset); start poses apply from the next reset.
     fn set_phase(&mut self, phase: usize);
+}
+
+/// What one environment's step gave the trainer: a [`brooks::Transition`] without its
+/// observation (read with [`VecCurriculum::observation_of`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Outcome {
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+}
+
+/// The environments a run collects from (`dqn.envs` of them), driven from outside as
+/// Gymnasium's vector environments are: the trainer says, environment by environment, when
+/// to reset (with which seed) and which action to take, so that the seeds and the autoreset
+/// rule stay the trainer's. Environment `i` must give the bits that a [`Curriculum`]
+/// stepped alone gives for the same phases, seeds and actions; an implementation is free to
+/// step them together (the bat's steps its environments' echoes through one cochlea call).
+///
+/// Every [`Curriculum`] is a set of one: the faithful run.
+pub trait VecCurriculum: Send {
+    type Observation: Features + ?Sized;
+    /// Environments in the set (at least 1).
+    fn num_envs(&self) -> usize;
+    /// Move environment `env` to phase `phase` ([`Curriculum::set_phase`]).
+    fn set_phase_of(&mut self, env: usize, phase: usize);
+    /// Reset environment `env` with `seed`; its first observation.
+    fn reset_env(&mut self, env: usize, seed: u64) -> Result<&Self::Observation, EnvError>;
+    /// Step each environment `i` whose `actions[i]` is `Some`, writing what the step gave to
+    /// `outcomes[i]`; the others neither step nor change their outcome. On an error, which
+    /// environments stepped is unspecified (the run stops).
+    fn step_envs(&mut self, actions: &[Option<usize>], outcomes: &mut [Outcome]) -> Result<(), EnvError>;
+    /// Environment `env`'s observation since its last reset or step.
+    fn observation_of(&self, env: usize) -> &Self::Observation;
+}
+
+impl<E> VecCurriculum for E
+where
+    E: Curriculum + Send,
+    E::Observation: Features,
+{
+    type Observation = E::Observation;
+
+    fn num_envs(&self) -> usize {
+        1
+    }
+    fn set_phase_of(&mut self, _env: usize, phase: usize) {
+        self.set_phase(phase);
+    }
+    fn reset_env(&mut self, _env: usize, seed: u64) -> Result<&E::Observation, EnvError> {
+        Ok(self.reset(seed)?.0)
+    }
+    fn step_envs(&mut self, actions: &[Option<usize>], outcomes: &mut [Outcome]) -> Result<(), EnvError> {
+        if let (Some(Some(action)), Some(outcome)) = (actions.first(), outcomes.first_mut()) {
+            let t = self.step(action)?;
+            *outcome = Outcome {
+                reward: t.reward,
+                terminated: t.terminated,
+                truncated: t.truncated,
+            };
+        }
+        Ok(())
+    }
+    fn observation_of(&self, _env: usize) -> &E::Observation {
+        self.observation()
+    }
+}
+
+/// Environments stepped one after the other: any [`Curriculum`] collected from N times
+/// (the bat's [`VecCurriculum`] steps its environments together instead, for speed).
+impl<E> VecCurriculum for Vec<E>
+where
+    E: Curriculum + Send,
+    E::Observation: Features,
+{
+    type Observation = E::Observation;
+
+    fn num_envs(&self) -> usize {
+        self.len()
+    }
+    fn set_phase_of(&mut self, env: usize, phase: usize) {
+        if let Some(e) = self.get_mut(env) {
+            e.set_phase(phase);
+        }
+    }
+    fn reset_env(&mut self, env: usize, seed: u64) -> Result<&E::Observation, EnvError> {
+        let e = self
+            .get_mut(env)
+            .ok_or_else(|| EnvError::InvalidAction(format!("no environment {env}")))?;
+        Ok(e.reset(seed)?.0)
+    }
+    fn step_envs(&mut self, actions: &[Option<usize>], outcomes: &mut [Outcome]) -> Result<(), EnvError> {
+        for ((env, action), outcome) in self.iter_mut().zip(actions).zip(outcomes) {
+            if let Some(action) = action {
+                env.step_envs(std::slice::from_ref(&Some(*action)), std::slice::from_mut(outcome))?;
+            }
+        }
+        Ok(())
+    }
+    fn observation_of(&self, env: usize) -> &E::Observation {
+        // Never empty in a run (the trainer refuses a set of 0); past its end, the last one's.
+        self[env.min(self.len().saturating_sub(1))].observation()
+    }
 }
 
 /// One evaluation, as the metrics log records it.
@@ -203,7 +309,7 @@ pub struct Evaluation {
 /// # fn main() -> Result<(), Box<dyn std::error::Error>> {
 /// # let spec: TrainingSpec = brooks::spec::parse(SPEC, "chain.toml")?;
 /// # let backend = NativeBackend::new(Weights::initial(&spec.architecture, SeedTree::new(1)), spec.dqn.adam);
-/// # let mut trainer = Trainer::new(spec, SPEC.into(), 1, Chain::default(), Chain::default(), backend);
+/// # let mut trainer = Trainer::new(spec, SPEC.into(), 1, Chain::default(), Chain::default(), backend)?;
 /// // A small DQN on a five-cell corridor, evaluated every 100 iterations.
 /// let checkpoints = tempfile::tempdir()?;
 /// let mut progress = Progress::default();
@@ -220,22 +326,37 @@ pub trait Observer: Send {
 
 impl Observer for () {}
 
-pub struct Trainer<E: Curriculum, B: Backend> {
+/// The DQN loop. `C` is the set of environments it collects from (a [`Curriculum`] alone for
+/// the faithful run), `V` the environment it evaluates the greedy policy on.
+pub struct Trainer<C: VecCurriculum, B: Backend, V = C> {
     spec: TrainingSpec,
     root: SeedTree,
-    env: E,
-    eval_env: E,
+    envs: C,
+    eval_env: V,
     backend: B,
-    replay: Replay,
+    /// One ring per environment: an environment's steps follow one another in its ring.
+    replays: Vec<Replay>,
+    lanes: Vec<Lane>,
     state: TrainerState,
+    /// The run's phase (the evaluation environment's), and each collecting environment's.
     phase: usize,
-    need_reset: bool,
-    observation: Vec<f32>,
+    env_phases: Vec<usize>,
+    /// This iteration's action per environment (`None`: it resets or waits) and outcome.
+    actions: Vec<Option<usize>>,
+    outcomes: Vec<Outcome>,
     batch: Batch,
     targets: Vec<f32>,
     q_next: Vec<f32>,
     q_online_next: Vec<f32>,
     started: Instant,
+}
+
+/// What the loop keeps of one collecting environment between iterations.
+#[derive(Clone, Debug)]
+struct Lane {
+    need_reset: bool,
+    /// Its observation as features.
+    observation: Vec<f32>,
 }
 
 /// Index of the largest value (the first on ties, as TF's argmax).
@@ -249,14 +370,30 @@ fn argmax(q: &[f32]) -> usize {
     best
 }
 
-impl<E, B> Trainer<E, B>
+impl<C, B, V> Trainer<C, B, V>
 where
-    E: Curriculum + Send,
-    E::Observation: Features,
+    C: VecCurriculum,
+    V: Curriculum + Send,
+    V::Observation: Features,
     B: Backend,
 {
-    /// A fresh run: warm-up collection happens in the first [`Trainer::run`].
-    pub fn new(spec: TrainingSpec, spec_text: String, seed: u64, env: E, eval_env: E, backend: B) -> Self {
+    /// A fresh run collecting from `envs` (as many as the spec's `dqn.envs`) and evaluating
+    /// on `eval_env`: warm-up collection happens in the first [`Trainer::run`].
+    pub fn new(
+        spec: TrainingSpec,
+        spec_text: String,
+        seed: u64,
+        envs: C,
+        eval_env: V,
+        backend: B,
+    ) -> Result<Self, TrainError> {
+        let n = envs.num_envs();
+        if n != spec.dqn.envs || n == 0 {
+            return Err(TrainError::Envs {
+                spec: spec.dqn.envs,
+                given: n,
+            });
+        }
         let root = SeedTree::new(seed);
         let width = backend.architecture().inputs;
         let state = TrainerState {
@@ -271,29 +408,35 @@ where
             target: backend.weights(Net::Target),
             optimizer: backend.optimizer_state(),
             current: None,
+            other_envs: vec![None; n - 1],
             stopped_at: None,
             loss_sum: 0.0,
             loss_count: 0,
             seconds: 0.0,
         };
-        Self {
-            replay: Replay::new(spec.dqn.replay_capacity, width),
+        let lane = Lane {
+            need_reset: true,
+            observation: vec![0.0; width],
+        };
+        Ok(Self {
+            replays: vec![Replay::new(spec.dqn.capacity_per_env(), width); n],
+            lanes: vec![lane; n],
             spec,
-
             root,
-            env,
+            envs,
             eval_env,
             backend,
             state,
             phase: usize::MAX,
-            need_reset: true,
-            observation: vec![0.0; width],
+            env_phases: vec![usize::MAX; n],
+            actions: vec![None; n],
+            outcomes: vec![Outcome::default(); n],
             batch: Batch::default(),
             targets: Vec::new(),
             q_next: Vec::new(),
             q_online_next: Vec::new(),
             started: Instant::now(),
-        }
+        })
     }
 
     /// Continue from a checkpoint folder. The spec must be the one the run started with.
@@ -301,11 +444,11 @@ where
         spec: TrainingSpec,
         spec_text: String,
         dir: &Path,
-        env: E,
-        eval_env: E,
+        envs: C,
+        eval_env: V,
         mut backend: B,
     ) -> Result<Self, TrainError> {
-        let (state, replay) = checkpoint::load(dir)?;
+        let (state, replays) = checkpoint::load(dir)?;
         if state.spec != spec_text {
             return Err(TrainError::Resume(format!(
                 "{} was written with another training spec",
@@ -314,28 +457,38 @@ where
         }
         let expected = checkpoint::Expected {
             architecture: backend.architecture(),
-            replay_capacity: spec.dqn.replay_capacity.max(1),
+            replay_capacity: spec.dqn.capacity_per_env(),
             phases: spec.phases.len(),
+            envs: spec.dqn.envs,
         };
-        checkpoint::check(dir, &state, &replay, expected)?;
+        checkpoint::check(dir, &state, &replays, expected)?;
         backend.set_weights(&state.online, &state.target);
         backend.set_optimizer_state(state.optimizer.clone());
-        let mut t = Self::new(spec, spec_text, state.seed, env, eval_env, backend);
-        t.replay = replay;
+        let mut t = Self::new(spec, spec_text, state.seed, envs, eval_env, backend)?;
+        t.replays = replays;
         t.state = state;
-        // Rebuild the episode under way by re-stepping it from its seed.
-        if let Some(progress) = t.state.current.clone() {
+        // Rebuild each episode under way by re-stepping it from its seed, its environment
+        // alone (the others keep their phases).
+        for lane in 0..t.lanes.len() {
+            let Some(progress) = t.progress_of(lane).clone() else {
+                continue;
+            };
             // The reset must see the task it saw then (start pose, food placement).
             let reset_phase = progress.reset_phase.or(progress.steps.first().map(|s| s.1));
-            t.enter_phase(reset_phase.map_or_else(|| t.spec.phase_of(t.state.iteration), usize::from));
-            t.reset_env(progress.episode)?;
+            let phase = reset_phase.map_or_else(|| t.spec.phase_of(t.state.iteration), usize::from);
+            t.enter_phase_of(lane, phase);
+            t.reset_lane(lane, progress.episode)?;
             for &(action, phase) in &progress.steps {
-                t.enter_phase(phase as usize);
-                let step = t.env.step(&(action as usize))?;
-                step.observation.write_features(&mut t.observation);
+                t.enter_phase_of(lane, phase as usize);
+                t.actions.iter_mut().for_each(|a| *a = None);
+                t.actions[lane] = Some(action as usize);
+                t.envs.step_envs(&t.actions, &mut t.outcomes)?;
+                t.envs
+                    .observation_of(lane)
+                    .write_features(&mut t.lanes[lane].observation);
             }
-            t.state.current = Some(progress);
-            t.need_reset = false;
+            *t.progress_of(lane) = Some(progress);
+            t.lanes[lane].need_reset = false;
         }
         let phase = t.spec.phase_of(t.state.iteration);
         t.enter_phase(phase);
@@ -351,8 +504,13 @@ where
     pub fn backend(&self) -> &B {
         &self.backend
     }
+    /// The first environment's replay ring (the whole buffer of a faithful run).
     pub fn replay(&self) -> &Replay {
-        &self.replay
+        &self.replays[0]
+    }
+    /// Every environment's replay ring, in order.
+    pub fn replays(&self) -> &[Replay] {
+        &self.replays
     }
     pub fn episodes(&self) -> u64 {
         self.state.episodes
@@ -362,20 +520,40 @@ where
         self.state.seconds + self.started.elapsed().as_secs_f64()
     }
 
-    fn enter_phase(&mut self, phase: usize) {
-        if phase != self.phase {
-            self.env.set_phase(phase);
-            self.eval_env.set_phase(phase);
-            self.phase = phase;
+    /// The episode under way in environment `lane`, as checkpoints keep it.
+    fn progress_of(&mut self, lane: usize) -> &mut Option<EpisodeProgress> {
+        match lane.checked_sub(1) {
+            None => &mut self.state.current,
+            Some(other) => &mut self.state.other_envs[other],
         }
     }
 
-    fn reset_env(&mut self, episode: u64) -> Result<(), TrainError> {
+    /// Move the run, and every environment not there yet, to `phase`.
+    fn enter_phase(&mut self, phase: usize) {
+        if phase != self.phase {
+            self.eval_env.set_phase(phase);
+            self.phase = phase;
+        }
+        for lane in 0..self.lanes.len() {
+            self.enter_phase_of(lane, phase);
+        }
+    }
+
+    fn enter_phase_of(&mut self, lane: usize, phase: usize) {
+        if self.env_phases[lane] != phase {
+            self.envs.set_phase_of(lane, phase);
+            self.env_phases[lane] = phase;
+        }
+    }
+
+    /// Start episode `episode` in environment `lane` (its seed is the run's
+    /// `train`/`episode` child, whichever environment plays it).
+    fn reset_lane(&mut self, lane: usize, episode: u64) -> Result<(), TrainError> {
         let seed = self.root.child("train").index(episode).value();
-        let (observation, _) = self.env.reset(seed)?;
-        observation.write_features(&mut self.observation);
-        let reset_phase = Some(self.phase.min(255) as u8);
-        self.state.current = Some(EpisodeProgress {
+        let observation = self.envs.reset_env(lane, seed)?;
+        observation.write_features(&mut self.lanes[lane].observation);
+        let reset_phase = Some(self.env_phases[lane].min(255) as u8);
+        *self.progress_of(lane) = Some(EpisodeProgress {
             episode,
             reset_phase,
             steps: Vec::new(),
@@ -390,48 +568,63 @@ where
         argmax(&q[..n])
     }
 
-    /// One interaction with the environment: a reset when one is due, otherwise an ε-greedy
-    /// (or random) step, stored in the buffer. Returns whether the iteration was spent on a reset.
-    fn interact(&mut self, random_policy: bool) -> Result<bool, TrainError> {
-        if self.need_reset {
-            let episode = self.state.episodes;
-            self.state.episodes += 1;
-            self.reset_env(episode)?;
-            self.replay.start_episode(&self.observation);
-            self.need_reset = false;
-            if self.spec.dqn.reset_iteration {
-                return Ok(true);
-            }
-        }
+    /// One interaction with each environment, in order: a reset when one is due (which
+    /// spends the environment's iteration when `reset_iteration` says so), otherwise an
+    /// ε-greedy (or random) action; then every environment with an action steps (together),
+    /// and each step is stored in that environment's ring. With one environment this is the
+    /// faithful loop's interaction, draw for draw.
+    fn collect(&mut self, random_policy: bool) -> Result<(), TrainError> {
         let epsilon = self.spec.dqn.exploration.epsilon(self.state.iteration);
         let n_actions = self.backend.architecture().actions;
-        let explore = random_policy || self.state.rng.gen::<f64>() < epsilon;
-        let action = if explore {
-            self.state.rng.gen_range(0..n_actions)
-        } else {
-            Self::greedy(&mut self.backend, &self.observation)
-        };
-        let step = self.env.step(&action)?;
-        let over = step.terminated || step.truncated;
-        let terminal = step.terminated || (step.truncated && self.spec.dqn.timeouts_terminal);
-        let reward = step.reward as f32;
-        step.observation.write_features(&mut self.observation);
-        self.replay
-            .push_step(action as u8, reward, &self.observation, terminal, over);
-        if let Some(progress) = self.state.current.as_mut() {
-            progress.steps.push((action as u8, self.phase.min(255) as u8));
+        for lane in 0..self.lanes.len() {
+            self.actions[lane] = None;
+            if self.lanes[lane].need_reset {
+                let episode = self.state.episodes;
+                self.state.episodes += 1;
+                self.reset_lane(lane, episode)?;
+                self.replays[lane].start_episode(&self.lanes[lane].observation);
+                self.lanes[lane].need_reset = false;
+                if self.spec.dqn.reset_iteration {
+                    continue;
+                }
+            }
+            let explore = random_policy || self.state.rng.gen::<f64>() < epsilon;
+            self.actions[lane] = Some(if explore {
+                self.state.rng.gen_range(0..n_actions)
+            } else {
+                Self::greedy(&mut self.backend, &self.lanes[lane].observation)
+            });
         }
-        if over {
-            self.need_reset = true;
-            self.state.current = None;
+        if self.actions.iter().all(Option::is_none) {
+            return Ok(());
         }
-        Ok(false)
+        self.envs.step_envs(&self.actions, &mut self.outcomes)?;
+        for lane in 0..self.lanes.len() {
+            let Some(action) = self.actions[lane] else {
+                continue;
+            };
+            let step = self.outcomes[lane];
+            let over = step.terminated || step.truncated;
+            let terminal = step.terminated || (step.truncated && self.spec.dqn.timeouts_terminal);
+            let observation = &mut self.lanes[lane].observation;
+            self.envs.observation_of(lane).write_features(observation);
+            self.replays[lane].push_step(action as u8, step.reward as f32, observation, terminal, over);
+            let phase = self.env_phases[lane].min(255) as u8;
+            if let Some(progress) = self.progress_of(lane).as_mut() {
+                progress.steps.push((action as u8, phase));
+            }
+            if over {
+                self.lanes[lane].need_reset = true;
+                *self.progress_of(lane) = None;
+            }
+        }
+        Ok(())
     }
 
     /// One gradient step on a sampled batch, then the target update.
     fn learn(&mut self) {
         let d = &self.spec.dqn;
-        if !self.replay.sample(d.batch_size, &mut self.state.rng, &mut self.batch) {
+        if !replay::sample_from(&self.replays, d.batch_size, &mut self.state.rng, &mut self.batch) {
             return;
         }
         let n = self.batch.actions.len();
@@ -473,7 +666,7 @@ where
     /// The average return of `episodes` greedy episodes on the evaluation environment.
     fn evaluate(&mut self, episodes: u64) -> Result<f64, TrainError> {
         let mut total = 0.0;
-        let mut obs = self.observation.clone();
+        let mut obs = vec![0.0; self.backend.architecture().inputs];
         for j in 0..episodes {
             let seed = self.root.child("eval").index(self.state.evaluations).index(j).value();
             let (o, _) = self.eval_env.reset(seed)?;
@@ -498,7 +691,7 @@ where
         self.state.optimizer = self.backend.optimizer_state();
         let mut state = self.state.clone();
         state.seconds = self.seconds();
-        Ok(checkpoint::save(dir, &state, &self.replay)?)
+        Ok(checkpoint::save(dir, &state, &self.replays)?)
     }
 
     /// Train until iteration `until` (a total over all sessions), the early stop, or the
@@ -517,18 +710,20 @@ where
 
     fn run_on_worker(&mut self, until: u64, checkpoints: &Path, observer: &mut dyn Observer) -> Result<(), TrainError> {
         let until = until.min(self.spec.max_iterations);
-        if self.state.iteration == 0 && self.replay.is_empty() {
+        if self.state.iteration == 0 && self.replays.iter().all(Replay::is_empty) {
             // Warm-up: random-policy steps before the first iteration (TF-Agents'
-            // initial collect driver); they do not count as iterations.
+            // initial collect driver); they do not count as iterations. With N environments,
+            // the warm-up's steps are shared among them (rounded up).
             self.enter_phase(self.spec.phase_of(0));
-            for _ in 0..self.spec.dqn.warmup_steps {
-                self.interact(true)?;
+            let rounds = self.spec.dqn.warmup_steps.div_ceil(self.lanes.len() as u64);
+            for _ in 0..rounds {
+                self.collect(true)?;
             }
         }
         while self.state.iteration < until && self.state.stopped_at.is_none() {
             let i = self.state.iteration;
             self.enter_phase(self.spec.phase_of(i));
-            self.interact(false)?;
+            self.collect(false)?;
             self.learn();
             self.state.iteration += 1;
             observer.iteration(self.state.iteration);
@@ -692,6 +887,7 @@ mod tests {
                 double_dqn: false,
                 timeouts_terminal: true,
                 reset_iteration: true,
+                envs: 1,
             },
             evaluation: EvaluationConfig {
                 every: 1000,
@@ -720,6 +916,7 @@ mod tests {
             Chain::default(),
             backend,
         )
+        .unwrap()
     }
 
     #[test]
@@ -801,9 +998,9 @@ mod tests {
     fn actions_taken(t: &mut Trainer<Chain, NativeBackend>, steps: usize) -> Vec<(u8, usize)> {
         let mut taken = Vec::new();
         for _ in 0..steps {
-            let greedy = Trainer::<Chain, NativeBackend>::greedy(&mut t.backend, &t.observation.clone());
+            let greedy = Trainer::<Chain, NativeBackend>::greedy(&mut t.backend, &t.lanes[0].observation.clone());
             let before = t.state.current.as_ref().map_or(0, |p| p.steps.len());
-            t.interact(false).unwrap();
+            t.collect(false).unwrap();
             if let Some(p) = &t.state.current {
                 if p.steps.len() > before {
                     taken.push((p.steps[before].0, greedy));
@@ -853,13 +1050,14 @@ mod tests {
             .map(|_| ())
         };
         assert!(resume(dir.path()).is_ok());
-        let (state, replay) = checkpoint::load(dir.path()).unwrap();
+        let (state, replays) = checkpoint::load(dir.path()).unwrap();
+        let replay = replays[0].clone();
         // Each tampering is refused, naming the file that does not fit.
         let tampered = |file: &str, edit: &dyn Fn(&mut TrainerState, &mut Replay)| {
             let d = tempfile::tempdir().unwrap();
             let (mut s, mut r) = (state.clone(), replay.clone());
             edit(&mut s, &mut r);
-            checkpoint::save(d.path(), &s, &r).unwrap();
+            checkpoint::save(d.path(), &s, std::slice::from_ref(&r)).unwrap();
             let err = resume(d.path()).err().map(|e| e.to_string());
             assert!(
                 matches!(&err, Some(m) if m.contains("checkpoint") && m.contains(file)),
@@ -957,6 +1155,7 @@ mod tests {
                         Chain::default(),
                         backend,
                     )
+                    .unwrap()
                 } else {
                     Trainer::resume(
                         phased.clone(),
@@ -989,5 +1188,165 @@ mod tests {
             backend
         )
         .is_err());
+    }
+
+    /// Several chains, each stepped alone: a set of environments that steps nothing
+    /// together, so that what the trainer does with N of them is all that is tested.
+    type Chains = Vec<Chain>;
+
+    fn chains(n: usize) -> Chains {
+        (0..n).map(|_| Chain::default()).collect()
+    }
+
+    fn with_envs(spec: &TrainingSpec, n: usize) -> TrainingSpec {
+        let mut spec = spec.clone();
+        spec.dqn.envs = n;
+        spec
+    }
+
+    fn vec_trainer(spec: &TrainingSpec, seed: u64) -> Trainer<Chains, NativeBackend, Chain> {
+        let backend = NativeBackend::new(Weights::initial(&spec.architecture, SeedTree::new(seed)), spec.dqn.adam);
+        let envs = chains(spec.dqn.envs);
+        Trainer::new(spec.clone(), "chains".into(), seed, envs, Chain::default(), backend).unwrap()
+    }
+
+    #[test]
+    fn a_set_of_one_environment_is_the_faithful_loop() {
+        let spec = spec(0.5);
+        let dir = tempfile::tempdir().unwrap();
+        let mut alone = trainer(&spec, 4);
+        alone.run(3_000, dir.path(), &mut ()).unwrap();
+        let mut set = vec_trainer(&spec, 4);
+        set.run(3_000, dir.path(), &mut ()).unwrap();
+        assert_eq!(set.backend().weights(Net::Online), alone.backend().weights(Net::Online));
+        assert_eq!(set.replays(), alone.replays());
+        assert_eq!(set.episodes(), alone.episodes());
+    }
+
+    #[test]
+    fn each_of_n_environments_steps_once_an_iteration_into_its_own_ring() {
+        let spec = with_envs(&spec(1.0), 3);
+        let dir = tempfile::tempdir().unwrap();
+        let mut t = vec_trainer(&spec, 6);
+        t.run(400, dir.path(), &mut ()).unwrap();
+        // Warm-up: 100 steps shared by 3 environments, 34 rounds; then 400 iterations. Every
+        // round stores one observation per environment (a reset's or a step's).
+        let rings = t.replays();
+        assert_eq!(rings.len(), 3);
+        for ring in rings {
+            assert_eq!(ring.len(), 434);
+            assert_eq!(ring.capacity(), 5000_usize.div_ceil(3));
+        }
+        // Each ring is one environment's trajectory: a stored step from a cell reaches a
+        // neighbouring cell, which it would not if the rings were interleaved.
+        let mut batch = Batch::default();
+        for ring in rings {
+            assert!(ring.sample(500, &mut SeedTree::new(1).rng(), &mut batch));
+            for i in 0..500 {
+                let from = batch.observations[i * 6..(i + 1) * 6].iter().position(|v| *v == 1.0);
+                let to = batch.next_observations[i * 6..(i + 1) * 6]
+                    .iter()
+                    .position(|v| *v == 1.0);
+                let (from, to) = (from.unwrap(), to.unwrap());
+                let moved = if batch.actions[i] == 1 {
+                    (from + 1).min(5)
+                } else {
+                    from.saturating_sub(1)
+                };
+                assert_eq!(to, moved, "transition {i}");
+            }
+        }
+        // Episodes are numbered across the environments, each index played once.
+        let mut played: Vec<u64> = std::iter::once(&t.state.current)
+            .chain(&t.state.other_envs)
+            .flatten()
+            .map(|p| p.episode)
+            .collect();
+        played.sort_unstable();
+        played.dedup();
+        assert!(played.iter().all(|e| *e < t.episodes()));
+    }
+
+    #[test]
+    fn n_environments_learn_the_chain_and_resume_bit_identically() {
+        let spec = with_envs(&spec(0.5), 4);
+        let dir = tempfile::tempdir().unwrap();
+        let mut straight = vec_trainer(&spec, 7);
+        straight.run(1_500, dir.path(), &mut ()).unwrap();
+        let mut env = Chain::default();
+        let (o, _) = env.reset(0).unwrap();
+        let mut obs = vec![0.0; 6];
+        o.write_features(&mut obs);
+        let mut backend = NativeBackend::new(straight.backend().weights(Net::Online), spec.dqn.adam);
+        for step in 0..5 {
+            let a = Trainer::<Chain, NativeBackend>::greedy(&mut backend, &obs);
+            assert_eq!(a, 1, "step {step}: the greedy policy should move right");
+            env.step(&a).unwrap().observation.write_features(&mut obs);
+        }
+        // Stopped and resumed in the middle of several episodes, in a second phase.
+        let mut phased = spec.clone();
+        phased.phases = vec![
+            Phase {
+                name: "a".into(),
+                experiment: "-".into(),
+                iterations: Some(600),
+            },
+            Phase {
+                name: "b".into(),
+                experiment: "-".into(),
+                iterations: None,
+            },
+        ];
+        let run = |until: &[u64]| {
+            let dir = tempfile::tempdir().unwrap();
+            let mut out = None;
+            for (i, u) in until.iter().enumerate() {
+                let backend = NativeBackend::new(
+                    Weights::initial(&phased.architecture, SeedTree::new(8)),
+                    phased.dqn.adam,
+                );
+                let mut t = if i == 0 {
+                    Trainer::new(phased.clone(), "phased".into(), 8, chains(4), Chain::default(), backend).unwrap()
+                } else {
+                    Trainer::resume(
+                        phased.clone(),
+                        "phased".into(),
+                        dir.path(),
+                        chains(4),
+                        Chain::default(),
+                        backend,
+                    )
+                    .unwrap()
+                };
+                t.run(*u, dir.path(), &mut ()).unwrap();
+                let under_way = std::iter::once(&t.state.current)
+                    .chain(&t.state.other_envs)
+                    .flatten()
+                    .count();
+                out = Some((t.backend().weights(Net::Online), t.replays().to_vec(), under_way));
+            }
+            out.unwrap()
+        };
+        let resumed = run(&[603, 1_000]);
+        assert_eq!(run(&[1_000]).0, resumed.0);
+        assert_eq!(run(&[1_000]).1, resumed.1);
+        assert!(run(&[603]).2 >= 2, "the checkpoint holds several episodes under way");
+        // A checkpoint of 4 environments does not resume a run of 2.
+        let dir = tempfile::tempdir().unwrap();
+        vec_trainer(&spec, 9).run(200, dir.path(), &mut ()).unwrap();
+        let two = with_envs(&spec, 2);
+        let backend = NativeBackend::new(Weights::initial(&two.architecture, SeedTree::new(9)), two.dqn.adam);
+        let err = Trainer::resume(two, "chains".into(), dir.path(), chains(2), Chain::default(), backend)
+            .err()
+            .map(|e| e.to_string());
+        assert!(matches!(&err, Some(m) if m.contains("4 environments")), "{err:?}");
+    }
+
+    #[test]
+    fn a_run_refuses_a_set_of_another_size_than_its_spec() {
+        let spec = with_envs(&spec(0.5), 3);
+        let backend = NativeBackend::new(Weights::initial(&spec.architecture, SeedTree::new(1)), spec.dqn.adam);
+        let err = Trainer::new(spec, "chains".into(), 1, chains(2), Chain::default(), backend).err();
+        assert!(matches!(err, Some(TrainError::Envs { spec: 3, given: 2 })), "{err:?}");
     }
 }
