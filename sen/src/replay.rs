@@ -29,10 +29,12 @@ pub struct Replay {
 /// `size` transitions drawn uniformly with replacement from all of `replays` together (the
 /// rings of the environments a run collects from), as if their slots were one list in the
 /// order given: a slot drawn uniformly, drawn again when no transition leaves it. One ring
-/// draws exactly what [`Replay::sample`] draws. Returns false when no ring has a transition.
+/// draws exactly what [`Replay::sample`] draws. Returns false when no ring has a transition,
+/// or when the rings' observations are not all of one width (a batch's rows must be).
 pub fn sample_from(replays: &[Replay], size: usize, rng: &mut Rng, batch: &mut Batch) -> bool {
     let slots: usize = replays.iter().map(|r| r.valid.len()).sum();
-    if !replays.iter().any(|r| r.valid.contains(&true)) {
+    let one_width = replays.windows(2).all(|w| w[0].width == w[1].width);
+    if !one_width || !replays.iter().any(|r| r.valid.contains(&true)) {
         return false;
     }
     batch.observations.clear();
@@ -327,6 +329,19 @@ mod tests {
                 "reward {reward}, value {value}"
             );
         }
+    }
+
+    #[test]
+    fn rings_of_different_widths_give_no_batch() {
+        let (mut a, mut b) = (Replay::new(10, 4), Replay::new(10, 3));
+        a.start_episode(&obs(0.0));
+        a.push_step(0, 1.0, &obs(1.0), false, false);
+        b.start_episode(&[0.0; 3]);
+        b.push_step(0, 1.0, &[1.0; 3], false, false);
+        let mut batch = Batch::default();
+        let mut rng = SeedTree::new(3).rng();
+        assert!(sample_from(std::slice::from_ref(&a), 8, &mut rng, &mut batch));
+        assert!(!sample_from(&[a, b], 8, &mut rng, &mut batch));
     }
 
     proptest::proptest! {
