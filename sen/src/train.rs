@@ -925,18 +925,55 @@ mod tests {
         let mut t = trainer(&spec, 1);
         let dir = tempfile::tempdir().unwrap();
         t.run(4000, dir.path(), &mut ()).unwrap();
-        // Greedy from the start: straight to the reward in 5 steps.
+        assert_goes_straight_to_the_reward(t.backend().weights(Net::Online), &spec);
+    }
+
+    /// Greedy from the start, `weights` go straight to the reward in 5 steps.
+    fn assert_goes_straight_to_the_reward(weights: Weights, spec: &TrainingSpec) {
         let mut env = Chain::default();
         let (o, _) = env.reset(0).unwrap();
         let mut obs = vec![0.0; 6];
         o.write_features(&mut obs);
-        let mut backend = NativeBackend::new(t.backend().weights(Net::Online), spec.dqn.adam);
+        let mut backend = NativeBackend::new(weights, spec.dqn.adam);
         for step in 0..5 {
             let a = Trainer::<Chain, NativeBackend>::greedy(&mut backend, &obs);
             assert_eq!(a, 1, "step {step}: the greedy policy should move right");
-            let s = env.step(&a).unwrap();
-            s.observation.write_features(&mut obs);
+            env.step(&a).unwrap().observation.write_features(&mut obs);
         }
+    }
+
+    /// `spec` with two phases, the first `first` iterations long.
+    fn two_phases(spec: &TrainingSpec, first: u64) -> TrainingSpec {
+        let phase = |name: &str, iterations| Phase {
+            name: name.into(),
+            experiment: "-".into(),
+            iterations,
+        };
+        let mut phased = spec.clone();
+        phased.phases = vec![phase("a", Some(first)), phase("b", None)];
+        phased
+    }
+
+    /// A run of `spec` (seed 8) collecting from `envs()`, stopped at each of `until` and
+    /// resumed from its checkpoint; the trainer at the end.
+    fn in_sessions<C: VecCurriculum<Observation = ChainObs>>(
+        spec: &TrainingSpec,
+        envs: impl Fn() -> C,
+        until: &[u64],
+    ) -> Trainer<C, NativeBackend, Chain> {
+        let dir = tempfile::tempdir().unwrap();
+        let mut last = None;
+        for u in until {
+            let backend = NativeBackend::new(Weights::initial(&spec.architecture, SeedTree::new(8)), spec.dqn.adam);
+            let (text, eval) = ("phased".to_string(), Chain::default());
+            let mut t = match last {
+                None => Trainer::new(spec.clone(), text, 8, envs(), eval, backend).unwrap(),
+                Some(_) => Trainer::resume(spec.clone(), text, dir.path(), envs(), eval, backend).unwrap(),
+            };
+            t.run(*u, dir.path(), &mut ()).unwrap();
+            last = Some(t);
+        }
+        last.unwrap()
     }
 
     #[test]
@@ -1125,56 +1162,15 @@ mod tests {
         assert_eq!(resumed.replay(), straight.replay());
         // With a curriculum whose phases change the start, a resume mid-episode re-runs the
         // episode under the phase it was reset in.
-        let mut phased = spec.clone();
-        phased.phases = vec![
-            Phase {
-                name: "a".into(),
-                experiment: "-".into(),
-                iterations: Some(5_000),
-            },
-            Phase {
-                name: "b".into(),
-                experiment: "-".into(),
-                iterations: None,
-            },
-        ];
-        let run = |until: &[u64]| {
-            let dir = tempfile::tempdir().unwrap();
-            let mut weights = None;
-            for (i, u) in until.iter().enumerate() {
-                let backend = NativeBackend::new(
-                    Weights::initial(&phased.architecture, SeedTree::new(8)),
-                    phased.dqn.adam,
-                );
-                let mut t = if i == 0 {
-                    Trainer::new(
-                        phased.clone(),
-                        "phased".into(),
-                        8,
-                        Chain::default(),
-                        Chain::default(),
-                        backend,
-                    )
-                    .unwrap()
-                } else {
-                    Trainer::resume(
-                        phased.clone(),
-                        "phased".into(),
-                        dir.path(),
-                        Chain::default(),
-                        Chain::default(),
-                        backend,
-                    )
-                    .unwrap()
-                };
-                t.run(*u, dir.path(), &mut ()).unwrap();
-                weights = Some(t.backend().weights(Net::Online));
-            }
-            weights
+        let phased = two_phases(&spec, 5_000);
+        let online = |until: &[u64]| {
+            in_sessions(&phased, Chain::default, until)
+                .backend()
+                .weights(Net::Online)
         };
         assert_eq!(
-            run(&[5_020]),
-            run(&[5_008, 5_020]),
+            online(&[5_020]),
+            online(&[5_008, 5_020]),
             "resume in the second phase, mid-episode"
         );
         // A different spec is refused.
@@ -1273,64 +1269,27 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let mut straight = vec_trainer(&spec, 7);
         straight.run(1_500, dir.path(), &mut ()).unwrap();
-        let mut env = Chain::default();
-        let (o, _) = env.reset(0).unwrap();
-        let mut obs = vec![0.0; 6];
-        o.write_features(&mut obs);
-        let mut backend = NativeBackend::new(straight.backend().weights(Net::Online), spec.dqn.adam);
-        for step in 0..5 {
-            let a = Trainer::<Chain, NativeBackend>::greedy(&mut backend, &obs);
-            assert_eq!(a, 1, "step {step}: the greedy policy should move right");
-            env.step(&a).unwrap().observation.write_features(&mut obs);
-        }
+        assert_goes_straight_to_the_reward(straight.backend().weights(Net::Online), &spec);
         // Stopped and resumed in the middle of several episodes, in a second phase.
-        let mut phased = spec.clone();
-        phased.phases = vec![
-            Phase {
-                name: "a".into(),
-                experiment: "-".into(),
-                iterations: Some(600),
-            },
-            Phase {
-                name: "b".into(),
-                experiment: "-".into(),
-                iterations: None,
-            },
-        ];
-        let run = |until: &[u64]| {
-            let dir = tempfile::tempdir().unwrap();
-            let mut out = None;
-            for (i, u) in until.iter().enumerate() {
-                let backend = NativeBackend::new(
-                    Weights::initial(&phased.architecture, SeedTree::new(8)),
-                    phased.dqn.adam,
-                );
-                let mut t = if i == 0 {
-                    Trainer::new(phased.clone(), "phased".into(), 8, chains(4), Chain::default(), backend).unwrap()
-                } else {
-                    Trainer::resume(
-                        phased.clone(),
-                        "phased".into(),
-                        dir.path(),
-                        chains(4),
-                        Chain::default(),
-                        backend,
-                    )
-                    .unwrap()
-                };
-                t.run(*u, dir.path(), &mut ()).unwrap();
-                let under_way = std::iter::once(&t.state.current)
-                    .chain(&t.state.other_envs)
-                    .flatten()
-                    .count();
-                out = Some((t.backend().weights(Net::Online), t.replays().to_vec(), under_way));
-            }
-            out.unwrap()
+        let phased = two_phases(&spec, 600);
+        let under_way = |t: &Trainer<Chains, NativeBackend, Chain>| {
+            std::iter::once(&t.state.current)
+                .chain(&t.state.other_envs)
+                .flatten()
+                .count()
         };
-        let resumed = run(&[603, 1_000]);
-        assert_eq!(run(&[1_000]).0, resumed.0);
-        assert_eq!(run(&[1_000]).1, resumed.1);
-        assert!(run(&[603]).2 >= 2, "the checkpoint holds several episodes under way");
+        let stopped = in_sessions(&phased, || chains(4), &[603]);
+        assert!(
+            under_way(&stopped) >= 2,
+            "the checkpoint holds several episodes under way"
+        );
+        let resumed = in_sessions(&phased, || chains(4), &[603, 1_000]);
+        let straight = in_sessions(&phased, || chains(4), &[1_000]);
+        assert_eq!(
+            resumed.backend().weights(Net::Online),
+            straight.backend().weights(Net::Online)
+        );
+        assert_eq!(resumed.replays(), straight.replays());
         // A checkpoint of 4 environments does not resume a run of 2.
         let dir = tempfile::tempdir().unwrap();
         vec_trainer(&spec, 9).run(200, dir.path(), &mut ()).unwrap();
