@@ -289,10 +289,10 @@ fn backward(weights: &Weights, batch: usize, work: &mut Work) {
     // Hidden layers, top down: delta_l = dA_l ⊙ [A_l > 0].
     for l in (0..hidden).rev() {
         let mut d = std::mem::take(&mut work.delta[l + 1]);
+        // A select, not a branch: whether a unit is active is a coin flip per element, and
+        // mispredicting it made this pass a sixth of the gradient step.
         for (g, a) in d.iter_mut().zip(&work.activations[l + 1]) {
-            if *a <= 0.0 {
-                *g = 0.0;
-            }
+            *g = if *a <= 0.0 { 0.0 } else { *g };
         }
         let (gw, gb) = (&mut work.grad_w, &mut work.grad_b);
         dense_gradient(
