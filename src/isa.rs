@@ -15,8 +15,17 @@
 //! selects (CI's and ours: AVX-512 or AVX2+FMA), so every variant that runs somewhere is
 //! checked where it runs.
 
-/// The instruction set the hot kernels run on, as the benchmarks report it.
-pub fn selected() -> &'static str {
+/// The instruction sets [`hot_kernel!`](crate::hot_kernel) compiles for, best first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Level {
+    Avx512,
+    Avx2Fma,
+    AvxFma,
+    Baseline,
+}
+
+/// The best of [`Level`] this CPU has (the features of each `hot_kernel!` target).
+fn level() -> Level {
     #[cfg(target_arch = "x86_64")]
     {
         let avx512 = std::arch::is_x86_feature_detected!("avx512f")
@@ -25,20 +34,42 @@ pub fn selected() -> &'static str {
             && std::arch::is_x86_feature_detected!("avx512dq")
             && std::arch::is_x86_feature_detected!("avx512vl");
         let fma = std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx");
-        if avx512 && fma && std::arch::is_x86_feature_detected!("avx2") {
-            return "x86-64 AVX-512";
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        if avx512 && fma && avx2 {
+            return Level::Avx512;
         }
-        if fma && std::arch::is_x86_feature_detected!("avx2") {
-            return "x86-64 AVX2+FMA";
+        if fma && avx2 {
+            return Level::Avx2Fma;
         }
         if fma {
-            return "x86-64 AVX+FMA";
+            return Level::AvxFma;
         }
-        "x86-64 baseline (SSE2)"
     }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        std::env::consts::ARCH
+    Level::Baseline
+}
+
+/// The instruction set the hot kernels run on, as the benchmarks report it.
+pub fn selected() -> &'static str {
+    if cfg!(not(target_arch = "x86_64")) {
+        return std::env::consts::ARCH;
+    }
+    match level() {
+        Level::Avx512 => "x86-64 AVX-512",
+        Level::Avx2Fma => "x86-64 AVX2+FMA",
+        Level::AvxFma => "x86-64 AVX+FMA",
+        Level::Baseline => "x86-64 baseline (SSE2)",
+    }
+}
+
+/// The width of the vector registers the hot kernels run on, in bits: 512 with AVX-512, 256
+/// with AVX, else 128 (SSE2, and the other architectures' vectors as the portable build
+/// uses them). Kernels that put independent signals side by side in one register size
+/// their groups by it (the cochlea's recordings, [`crate::BatchSensor`]).
+pub fn vector_bits() -> usize {
+    match level() {
+        Level::Avx512 => 512,
+        Level::Avx2Fma | Level::AvxFma => 256,
+        Level::Baseline => 128,
     }
 }
 
@@ -76,4 +107,19 @@ macro_rules! hot_kernel {
         ))]
         $vis fn $($rest)*
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_vector_width_is_that_of_the_selected_instruction_set() {
+        let expected = match selected() {
+            "x86-64 AVX-512" => 512,
+            "x86-64 AVX2+FMA" | "x86-64 AVX+FMA" => 256,
+            _ => 128,
+        };
+        assert_eq!(vector_bits(), expected, "on {}", selected());
+    }
 }

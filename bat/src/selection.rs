@@ -287,7 +287,8 @@ impl ExperimentEnv {
 
 impl ExperimentEnv {
     /// Sense the new stimuli of every environment that has acted ([`ExperimentEnv::act`]), up
-    /// to four recordings at a time in the SIMD lanes of `cochlea` ([`brooks::perceive_all`]).
+    /// to four recordings per call of `cochlea`, side by side in its SIMD lanes
+    /// ([`brooks::perceive_all`]).
     pub fn perceive_all<'a>(cochlea: &mut Cochlea, envs: impl IntoIterator<Item = &'a mut ExperimentEnv>) {
         brooks::perceive_all(cochlea, envs.into_iter().map(|e| &mut e.env));
     }

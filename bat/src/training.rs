@@ -187,8 +187,8 @@ impl Curriculum for CurriculumEnv {
 }
 
 /// `n` training environments moved through the curriculum and stepped together
-/// ([`BatchSelectionEnv`]): each step's echoes are sensed by one cochlea call, up to four
-/// recordings in its SIMD lanes. Environment `i` gives the bits a [`CurriculumEnv`] gives for
+/// ([`BatchSelectionEnv`]): each step's echoes are sensed by one cochlea call per four,
+/// side by side in its SIMD lanes. Environment `i` gives the bits a [`CurriculumEnv`] gives for
 /// the same phases, seeds and actions (`bat/tests/selection_env.rs`).
 pub struct BatchCurriculumEnv {
     batch: BatchSelectionEnv<EchoVr, Cochlea, crate::assembly::BatCues>,

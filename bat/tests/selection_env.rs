@@ -148,8 +148,8 @@ fn the_curriculum_env_steps_as_the_trainers_env_in_every_phase() {
     }
 }
 
-/// Five training environments stepped together (a group of four in the cochlea's lanes and one
-/// alone), each now and then left still, reset or moved to another phase, give each one's
+/// Five training environments stepped together (a cochlea call of four, in one lane group or
+/// two, and one alone), each now and then left still, reset or moved to another phase, give each one's
 /// bits stepped alone: observations, rewards and flags over several hundred steps.
 #[test]
 fn the_batch_curriculum_env_gives_each_env_the_bits_it_gives_alone() {

@@ -31,7 +31,8 @@ fn a_docking_batch_gives_each_environment_the_bits_it_gets_alone() {
     let nectar = NectarBat::new().unwrap();
     let bank = BankSpec::Procedural.open(&nectar.catalog.classes, 1).unwrap();
     let arenas = ["meadow", "hedge", "two-flowers"];
-    // Five environments: a lane group of four and one alone.
+    // Five environments: a sensor call of four (one lane group with AVX-512, two with AVX2)
+    // and one alone.
     let n = 5;
     let mut alone: Vec<_> = (0..n).map(|i| env(&nectar, arenas[i % 3], &bank)).collect();
     let together = (0..n).map(|i| env(&nectar, arenas[i % 3], &bank)).collect();

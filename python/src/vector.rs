@@ -6,7 +6,7 @@
 //!
 //! The environments are split into one run per thread ([`crate::crew`]): the caller steps the
 //! first run, a worker each of the others, always the same one. Within a run, the
-//! environments act, then one cochlea senses all their stimuli, up to four in its SIMD lanes
+//! environments act, then one cochlea senses all their stimuli, side by side in its SIMD lanes
 //! ([`brooks_bat::selection::ExperimentEnv::perceive_all`]): the observations of single
 //! environments, sooner.
 
@@ -37,7 +37,7 @@ struct Chunk {
     /// The observations, row by row, copied out under the GIL.
     observations: Vec<f32>,
     outcomes: Vec<Option<Outcome>>,
-    /// Senses the run's new stimuli together, up to four recordings in its SIMD lanes: the
+    /// Senses the run's new stimuli together, side by side in its SIMD lanes: the
     /// same observations as each environment's own cochlea (`worlds/tests/batch_env.rs`).
     cochlea: Cochlea,
 }

@@ -15,8 +15,20 @@ use brooks::{BatchSensor, BinauralEnvelope, Sensor};
 use serde::{Deserialize, Serialize};
 use smallvec::SmallVec;
 
-/// The most recordings the kernels run at once ([`Cochlea::raw_envelopes`]).
+/// The most recordings the kernels run at once ([`Cochlea::raw_envelopes`]), and the most
+/// one [`BatchSensor`] call takes.
 const MOST_AT_ONCE: usize = 4;
+
+/// Recordings per kernel call on this CPU: as many as fill one vector register with both
+/// ears of each (64-bit lanes: 4 with AVX-512, 2 with AVX2, 1 with SSE2). A bigger group
+/// than that is not faster but slower: on AVX2 a group of four took 69.1 µs per recording
+/// against 66.3 µs in groups of two (`cargo bench -p brooks-worlds --bench cochlea`, AMD
+/// Zen 2; 5 % slower on a Zen 3), and in groups of two a batch of four training environments
+/// stepped in 517 µs instead of 566 µs (`--bench env_step`, means of three alternated runs)
+/// and `brooks reproduce --json` took 8 % less time, with the same results.
+fn group_for_this_cpu() -> usize {
+    (brooks::isa::vector_bits() / 128).clamp(1, MOST_AT_ONCE)
+}
 
 /// Bins of a full recording: 7000 / 125.
 pub const FULL_BINS: usize = 56;
@@ -57,6 +69,8 @@ pub struct Cochlea {
     config: CochleaConfig,
     gammatone: Gammatone,
     compressor: Compressor,
+    /// Recordings per kernel call ([`group_for_this_cpu`]).
+    group: usize,
     scratch: BlockScratch,
 }
 
@@ -116,6 +130,7 @@ impl Cochlea {
             config,
             gammatone,
             compressor,
+            group: group_for_this_cpu(),
             scratch: BlockScratch::default(),
         }
     }
@@ -152,15 +167,26 @@ impl Cochlea {
     /// right) into `outputs[i]`, over the bins that every recording and every output holds
     /// (the shortest), bit for bit what one call per recording gives (tested).
     ///
-    /// Up to four recordings run through the filters together, each ear of each recording
-    /// in its own SIMD lane: the recurrences of one recording are chains of dependent FMAs
-    /// that leave most of the machine idle, and those of other recordings fill it. Each lane
-    /// is computed by the operations of the single recording, in the same order, so the bits
-    /// are the same; only the speed depends on the group (4, 2 or 1 at a time). A kernel of
-    /// eight was slower than two groups of four (`cargo bench -p brooks-worlds --bench
-    /// cochlea`, before the recurrences got passes of their own), and on AVX2 a group of four
-    /// is no faster per recording than two of two: the passes' chunks are a register wide.
+    /// Several recordings run through the filters together, each ear of each recording in
+    /// its own SIMD lane: the recurrences of one recording are chains of dependent FMAs that
+    /// leave most of the machine idle, and those of other recordings fill it. Each lane is
+    /// computed by the operations of the single recording, in the same order, so the bits
+    /// are the same; only the speed depends on the group (4, 2 or 1 at a time, at most as
+    /// many as fill a vector register: 2 with AVX2, 4 with AVX-512). A kernel of eight was
+    /// slower than two groups of four (`cargo bench -p brooks-worlds --bench cochlea`, before
+    /// the recurrences got passes of their own).
     pub fn raw_envelopes(&mut self, recordings: &[(&[f64], &[f64])], outputs: &mut [(&mut [f64], &mut [f64])]) {
+        self.raw_envelopes_in_groups(recordings, outputs, self.group);
+    }
+
+    /// [`Cochlea::raw_envelopes`] in groups of at most `most` recordings (4, 2 or 1), so that
+    /// tests reach every kernel on any CPU.
+    fn raw_envelopes_in_groups(
+        &mut self,
+        recordings: &[(&[f64], &[f64])],
+        outputs: &mut [(&mut [f64], &mut [f64])],
+        most: usize,
+    ) {
         let n = recordings.len().min(outputs.len());
         let wanted = outputs[..n]
             .iter()
@@ -175,7 +201,7 @@ impl Cochlea {
         let bins = self.bins_of(shortest, wanted);
         let mut done = 0;
         while done < n {
-            let group = match n - done {
+            let group = match (n - done).min(most) {
                 MOST_AT_ONCE.. => MOST_AT_ONCE,
                 2.. => 2,
                 _ => 1,
@@ -432,8 +458,8 @@ impl Sensor for Cochlea {
 }
 
 /// The cochlea keeps nothing from call to call but its working buffers, so one instance
-/// senses for a whole batch; up to four recordings share its SIMD lanes
-/// ([`Cochlea::raw_envelopes`]).
+/// senses for a whole batch of up to four; as many recordings as fill a register share its
+/// SIMD lanes ([`Cochlea::raw_envelopes`]).
 impl BatchSensor for Cochlea {
     fn batch_width(&self) -> usize {
         MOST_AT_ONCE
@@ -554,15 +580,28 @@ mod tests {
                     .iter()
                     .map(|(l, r)| (l.as_slice(), r.as_slice()))
                     .collect();
-                let mut buffers = vec![(vec![7.0; bins], vec![7.0; bins]); n];
-                let mut outputs: Vec<(&mut [f64], &mut [f64])> = buffers
-                    .iter_mut()
-                    .map(|(l, r)| (l.as_mut_slice(), r.as_mut_slice()))
-                    .collect();
-                cochlea.raw_envelopes(&inputs, &mut outputs);
-                let together: Vec<_> = buffers.iter().map(|(l, r)| (bits(l), bits(r))).collect();
-                assert_eq!(together, one_by_one, "{n} recordings, {bins} bins");
+                // Every kernel, whichever group this CPU runs.
+                for most in [1, 2, MOST_AT_ONCE] {
+                    let mut buffers = vec![(vec![7.0; bins], vec![7.0; bins]); n];
+                    let mut outputs: Vec<(&mut [f64], &mut [f64])> = buffers
+                        .iter_mut()
+                        .map(|(l, r)| (l.as_mut_slice(), r.as_mut_slice()))
+                        .collect();
+                    cochlea.raw_envelopes_in_groups(&inputs, &mut outputs, most);
+                    let together: Vec<_> = buffers.iter().map(|(l, r)| (bits(l), bits(r))).collect();
+                    assert_eq!(together, one_by_one, "{n} recordings in groups of {most}, {bins} bins");
+                }
             }
         }
+    }
+
+    #[test]
+    fn a_group_fills_one_vector_register() {
+        let expected = match brooks::isa::selected() {
+            "x86-64 AVX-512" => 4,
+            "x86-64 AVX2+FMA" | "x86-64 AVX+FMA" => 2,
+            _ => 1,
+        };
+        assert_eq!(Cochlea::default().group, expected, "on {}", brooks::isa::selected());
     }
 }

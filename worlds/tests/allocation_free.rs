@@ -89,7 +89,8 @@ fn watched<T>(run: impl FnOnce() -> T) -> (T, usize) {
 fn a_warm_batch_step_allocates_nothing() {
     let spec = common::spec("foraging");
     common::bank().warm().unwrap();
-    // Five environments: a lane group of four and one alone.
+    // Five environments: a sensor call of four (one lane group with AVX-512, two with AVX2)
+    // and one alone.
     let envs = (0..5)
         .map(|_| {
             let loops: Vec<BoxedBehavior<EchoCues>> = vec![Box::new(Avoid), Box::new(Approach)];

@@ -39,7 +39,8 @@ fn bits(x: &[f64]) -> Vec<u64> {
 
 #[test]
 fn a_batch_gives_each_environment_the_bits_it_gets_alone() {
-    // Seven environments: a lane group of four, one of two and one alone.
+    // Seven environments: sensor calls of four and three, in lane groups of four (AVX-512) or
+    // two (AVX2), then two and one alone.
     let n = 7;
     let mut alone: Vec<Env> = (0..n).map(|i| env(EXPERIMENTS[i % EXPERIMENTS.len()])).collect();
     let together: Vec<Env> = (0..n).map(|i| env(EXPERIMENTS[i % EXPERIMENTS.len()])).collect();
