@@ -595,13 +595,16 @@ mod tests {
         }
     }
 
+    /// Both ears of each recording of a group, 64 bits a lane, fill one register of the
+    /// instruction set the kernels run on (its width and name are tied in `brooks::isa`).
     #[test]
     fn a_group_fills_one_vector_register() {
-        let expected = match brooks::isa::selected() {
-            "x86-64 AVX-512" => 4,
-            "x86-64 AVX2+FMA" | "x86-64 AVX+FMA" => 2,
-            _ => 1,
-        };
-        assert_eq!(Cochlea::default().group, expected, "on {}", brooks::isa::selected());
+        let group = Cochlea::default().group;
+        assert_eq!(
+            group * 2 * 64,
+            brooks::isa::vector_bits(),
+            "on {}",
+            brooks::isa::selected()
+        );
     }
 }
