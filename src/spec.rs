@@ -252,6 +252,11 @@ impl Validate for ActuationNoise {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AgentSpec {
+    /// The task the experiment belongs to, by the name a program registered it under
+    /// (`brooks-tasks`); none: that program's default task (the reference bat's `foraging`
+    /// in the `brooks` command), so that the paper's specs need no key.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub task: Option<String>,
     pub cues: String,
     pub loops: Vec<String>,
     #[serde(default)]
@@ -260,6 +265,9 @@ pub struct AgentSpec {
 
 impl Validate for AgentSpec {
     fn validate(&self, v: &mut Validator) {
+        if let Some(task) = &self.task {
+            v.require("task", !task.trim().is_empty(), || "must name a task".into());
+        }
         v.require("cues", !self.cues.trim().is_empty(), || {
             "must name a cue extractor".into()
         });

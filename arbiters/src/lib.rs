@@ -10,6 +10,7 @@
 //! | [`Utility`] | a scorer per loop from the input, the highest score drives, with hysteresis (big-brain's scorers and pickers) |
 //! | [`EchoRule`] | the echo-only bat baseline: approach an isolated short packet, else avoid |
 //! | [`Oracle`] | approach when the world's ground truth puts the food within hearing (privileged) |
+//! | [`Shadowed`] | one arbiter drives; others are asked on the same steps, and their disagreements counted (`brooks compare`) |
 //!
 //! The learned strategy-selection network (the SEN) is the `brooks-sen` crate, so that these
 //! arbiters compile without a DQN stack.
@@ -24,6 +25,7 @@ pub mod oracle;
 pub mod priority;
 pub mod random;
 pub mod rule;
+pub mod shadow;
 pub mod utility;
 
 pub use echo_rule::{EchoRule, EchoRuleConfig};
@@ -33,6 +35,7 @@ pub use oracle::{Oracle, OracleConfig};
 pub use priority::{Layer, Priority};
 pub use random::RandomChoice;
 pub use rule::{Comparison, Rule, RuleError, Threshold, ThresholdSpec};
+pub use shadow::{Disagreements, Shadowed};
 pub use utility::{Scorer, Utility};
 
 use std::borrow::Cow;

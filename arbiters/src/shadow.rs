@@ -1,6 +1,6 @@
 //! How often arbiters disagree on the same steps: one arbiter drives, the others are asked
 //! what they would have chosen on every step it saw, and the steps where their choice differs
-//! are counted. `brooks compare` prints the counts for docking experiments.
+//! are counted. `brooks compare` prints the counts for every task.
 
 use brooks::{Arbiter, ArbiterInput, Decision, Rng};
 use std::borrow::Cow;
