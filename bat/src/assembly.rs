@@ -143,14 +143,15 @@ impl Bat {
         })
     }
 
-    /// [`Bat::agent`] with the framework's error, as the battery runner's factory wants it.
-    pub(crate) fn agent_for_battery(
-        &self,
-        spec: &ExperimentSpec,
-        choice: &ArbiterChoice,
-    ) -> Result<BatAgent, AssemblyError> {
-        self.assemble(spec, choice.build(&self.arbiters)?)
-            .map_err(|(_, source)| source)
+    /// [`Bat::agent`] with the framework's error, as the battery runner's factory wants it: a
+    /// world or runner of one's own builds the bat's agents here.
+    pub fn agent_for_battery(&self, spec: &ExperimentSpec, choice: &ArbiterChoice) -> Result<BatAgent, AssemblyError> {
+        self.battery_agent(spec, choice.build(&self.arbiters)?)
+    }
+
+    /// The bat flying `spec` with `arbiter`, with the framework's error.
+    pub fn battery_agent(&self, spec: &ExperimentSpec, arbiter: BatArbiter) -> Result<BatAgent, AssemblyError> {
+        self.assemble(spec, arbiter).map_err(|(_, source)| source)
     }
 
     /// The assembly, with the spec key each error is about.

@@ -2,10 +2,11 @@
 //! labelled by the experiment's protocol (docs/reference-model.md §5.8), through the
 //! framework's battery runner ([`brooks::battery`]).
 
-use crate::assembly::{ArbiterChoice, Bat};
+use crate::assembly::{ArbiterChoice, Bat, BatArbiter};
 use crate::BatError;
 use brooks::battery::{run_battery_batched, BatteryConfig, BatteryReport, Labeller};
-use brooks::BinauralEnvelope;
+use brooks::{AssemblyError, BinauralEnvelope};
+use brooks_arbiters::{Disagreements, Shadowed};
 use brooks_behaviors::EchoCues;
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoInfo;
@@ -61,6 +62,43 @@ impl Bat {
     ) -> Result<ForagingReport, BatError> {
         let labeller = self.labeller(spec)?;
         self.battery_labelled(spec, bank, choice, config, || labeller.clone(), progress)
+    }
+
+    /// [`Bat::battery`], asking each of `shadows` on every step what it would have chosen:
+    /// the report (the driver's episodes, as it flies them alone), and how often each shadow
+    /// chose otherwise.
+    pub fn battery_shadowed(
+        &self,
+        spec: &ExperimentSpec,
+        bank: Arc<EchoBank>,
+        choice: &ArbiterChoice,
+        shadows: &[ArbiterChoice],
+        config: &BatteryConfig,
+    ) -> Result<(ForagingReport, Arc<Disagreements>), BatError> {
+        let labeller = self.labeller(spec)?;
+        let world = self.world_of(spec)?;
+        let counts = Disagreements::new(shadows.len());
+        let build = || -> Result<BatArbiter, AssemblyError> {
+            let driver = choice.build(&self.arbiters)?;
+            if shadows.is_empty() {
+                return Ok(driver);
+            }
+            let others = shadows
+                .iter()
+                .map(|s| s.build(&self.arbiters))
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(Box::new(Shadowed::new(driver, others, counts.clone())))
+        };
+        // Assemble one agent first, so that an error names the spec and its key.
+        self.agent(spec, build()?)?;
+        let report = run_battery_batched(
+            || self.echo_vr(spec, &world, bank.clone()),
+            || self.battery_agent(spec, build()?),
+            || labeller.clone(),
+            config,
+            &|_| {},
+        )?;
+        Ok((report, counts))
     }
 
     /// Fly `spec` with `choice`, labelling every episode with a labeller of the caller's

@@ -27,6 +27,8 @@ pub enum BatError {
     },
     #[error(transparent)]
     Battery(#[from] BatteryError),
+    #[error("training: {0}")]
+    Train(#[from] brooks_sen::train::TrainError),
     #[error("{}: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
     #[error("{0}")]

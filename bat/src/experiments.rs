@@ -1,10 +1,8 @@
-//! The paper's experiments, embedded so that the bat flies them from anywhere, and the run
-//! label a trace carries so that `brooks replay` can rebuild the run that wrote it.
+//! The paper's experiments, embedded so that the bat flies them from anywhere.
 
 use crate::BatError;
 use brooks_sen::config::TrainingSpec;
 use brooks_worlds::experiment::ExperimentSpec;
-use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The batteries of the paper's Results section, in the order a reproduction runs them:
@@ -73,52 +71,9 @@ pub fn parse(text: &str, origin: &str) -> Result<ExperimentSpec, BatError> {
     Ok(ExperimentSpec::parse(text, origin)?)
 }
 
-/// Everything a trace's episode header must say for `brooks replay` to rebuild the run.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunLabel {
-    pub experiment: String,
-    /// The experiment spec's TOML.
-    pub spec: String,
-    /// The folder the spec was read from (absolute), against which its arena file and
-    /// coordinate files are resolved; `None` for an embedded experiment.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dir: Option<String>,
-    /// The arbiter's name (`sen`, `rule`, `fixed:avoid`, …).
-    pub arbiter: String,
-    /// The policy flown (`builtin:sen-default` or a path).
-    #[serde(default)]
-    pub policy: Option<String>,
-    #[serde(default)]
-    pub policy_hash: Option<String>,
-    pub bank: String,
-    pub bank_seed: u64,
-}
-
-impl RunLabel {
-    /// The folder of `spec`, as a label records it.
-    pub fn dir_of(spec: &ExperimentSpec) -> Option<String> {
-        let dir = spec.dir.as_ref()?;
-        let absolute = std::path::absolute(dir).unwrap_or_else(|_| dir.clone());
-        Some(absolute.to_string_lossy().into_owned())
-    }
-
-    /// The spec the label holds, its files resolved where the run read them.
-    pub fn experiment_spec(&self, origin: &str) -> Result<ExperimentSpec, BatError> {
-        let mut spec = parse(&self.spec, origin)?;
-        spec.dir = self.dir.as_ref().map(std::path::PathBuf::from);
-        Ok(spec)
-    }
-
-    /// The label as the JSON string a trace header holds.
-    pub fn to_label(&self) -> String {
-        serde_json::to_string(self).unwrap_or_default()
-    }
-
-    /// A label read back from a trace header.
-    pub fn parse(label: &str) -> Result<Self, serde_json::Error> {
-        serde_json::from_str(label)
-    }
-}
+/// What a trace's episode header says for `brooks replay` to rebuild the run (it lives in
+/// `brooks-tasks`, beside the task interface every tool resolves it with).
+pub use brooks_tasks::RunLabel;
 
 #[cfg(test)]
 mod tests {

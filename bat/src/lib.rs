@@ -15,6 +15,8 @@
 //! | [`policy`] | the committed default SEN (embedded) and policy files |
 //! | [`battery`] | many episodes of one experiment, on all cores |
 //! | [`training`] | the SEN's curriculum: schedule, environment, backend |
+//! | [`training_run`] | the training driver every task's `brooks train` calls |
+//! | [`task`] | [`ForagingTask`]: the bat as the `foraging` task every tool serves |
 //! | [`reproduce`] | every battery of the paper, sharded and merged, beside the paper's figures |
 //!
 //! A battery from code:
@@ -46,9 +48,12 @@ pub mod experiments;
 pub mod policy;
 pub mod reproduce;
 pub mod selection;
+pub mod task;
 pub mod training;
+pub mod training_run;
 
 pub use assembly::{ArbiterChoice, ArbiterRegistry, Bat, BatAgent, BatArbiter};
 pub use bank::BankSpec;
 pub use error::BatError;
 pub use policy::{Policy, PolicySource};
+pub use task::ForagingTask;

@@ -144,6 +144,7 @@ impl Reproduction {
             config.trace_percepts = *name == "box-maze";
             config.label = RunLabel {
                 experiment: name.to_string(),
+                task: Some(crate::task::TASK.to_string()),
                 spec: text.to_string(),
                 dir: None,
                 arbiter: choice.name().to_string(),

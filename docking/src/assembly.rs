@@ -9,12 +9,11 @@ use crate::ear::{DockingEar, DockingPercept};
 use crate::flower::{self, FlowerModel, FLOWER};
 use crate::labeller::{DockingLabeller, DockingOutcome, DockingRules, LABELS};
 use crate::search::Search;
-use crate::shadow::{Disagreements, Shadowed};
 use crate::DockingError;
 use brooks::battery::{run_battery_batched, BatteryConfig, BatteryReport};
 use brooks::registry::Registry;
 use brooks::{Agent, Arbiter, ArbiterInput, AssemblyError, Behavior, BoxedBehavior, Features as _, Sensor as _};
-use brooks_arbiters::{Fixed, Layer, Priority, RandomChoice, Utility};
+use brooks_arbiters::{Disagreements, Fixed, Layer, Priority, RandomChoice, Shadowed, Utility};
 use brooks_bat::{Policy, PolicySource};
 use brooks_behaviors::{Approach, Avoid};
 use brooks_sen::Sen;
@@ -136,6 +135,12 @@ pub fn default_sen() -> Result<Sen, DockingError> {
     Ok(Sen::from_policy(weights, &meta).named(DEFAULT_POLICY))
 }
 
+/// The committed three-loop SEN's content hash.
+pub fn default_policy_hash() -> Result<String, DockingError> {
+    brooks_sen::policy::checked_hash(DEFAULT_POLICY_BYTES)
+        .map_err(|e| DockingError::Invalid(format!("{DEFAULT_POLICY}: {e}")))
+}
+
 /// Register the flower in `classes` (with its default model).
 pub fn register_classes(classes: &mut ClassRegistry) -> Result<(), DockingError> {
     let class = flower::flower(FlowerModel::default()).map_err(DockingError::Invalid)?;
@@ -152,11 +157,24 @@ pub struct ArbiterChoice {
     policy: Option<Arc<Sen>>,
     /// Where the policy came from, for errors.
     origin: String,
+    /// The policy's verified content hash (`sha256:…`), for a learned arbiter.
+    hash: Option<String>,
 }
 
 impl ArbiterChoice {
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Where the policy flown came from (`builtin:sen-docking` or a path), for a learned
+    /// arbiter.
+    pub fn policy_origin(&self) -> Option<&str> {
+        self.policy.as_ref().map(|_| self.origin.as_str())
+    }
+
+    /// The flown policy's content hash, for a learned arbiter.
+    pub fn policy_hash(&self) -> Option<&str> {
+        self.hash.as_deref()
     }
 }
 
@@ -214,21 +232,35 @@ impl NectarBat {
     /// one ([`DEFAULT_POLICY`]). Built once, so that an unknown name
     /// fails before any run.
     pub fn choose(&self, name: &str, policy: Option<&PolicySource>) -> Result<ArbiterChoice, DockingError> {
+        // The embedded policy, named as traces name it, is the default.
+        let policy = policy.filter(|p| p.to_string() != DEFAULT_POLICY);
         let origin = policy.map_or(DEFAULT_POLICY.to_string(), ToString::to_string);
-        let policy = match (name, policy) {
-            ("sen", Some(source)) => Some(Arc::new(Policy::load(source)?.sen)),
-            ("sen", None) => Some(Arc::new(default_sen()?)),
-            _ => None,
+        let (policy, hash) = match (name, policy) {
+            ("sen", Some(source)) => {
+                let loaded = Policy::load(source)?;
+                (Some(Arc::new(loaded.sen)), Some(loaded.hash))
+            }
+            ("sen", None) => (Some(Arc::new(default_sen()?)), Some(default_policy_hash()?)),
+            _ => (None, None),
         };
         let choice = ArbiterChoice {
             name: name.to_string(),
             policy,
             origin,
+            hash,
         };
         self.arbiters
             .make(&choice.name, &choice.policy)
             .map_err(AssemblyError::from)?;
         Ok(choice)
+    }
+
+    /// A fresh arbiter of `choice` (one per episode runner).
+    pub fn arbiter_of(&self, choice: &ArbiterChoice) -> Result<DockingArbiter, DockingError> {
+        Ok(self
+            .arbiters
+            .make(&choice.name, &choice.policy)
+            .map_err(AssemblyError::from)?)
     }
 
     /// Check that `spec` is a docking experiment, naming the key at fault.

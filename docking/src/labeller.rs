@@ -148,15 +148,51 @@ impl TraceSink<DockingPercept, DockingCues, EchoInfo> for DockingLabeller {
     }
 
     fn record(&mut self, r: &StepRecord<'_, DockingPercept, DockingCues, EchoInfo>) -> Result<(), TraceError> {
-        self.steps = r.step + 1;
-        if r.cues.flower_score >= self.rules.flower_score {
-            self.last_flower_step = Some(self.steps);
-        }
+        self.observe(r.step, r.cues.flower_score);
         Ok(())
     }
 }
 
+impl DockingLabeller {
+    /// Step `step` was flown with this flower score.
+    fn observe(&mut self, step: u64, flower_score: f64) {
+        self.steps = step + 1;
+        if flower_score >= self.rules.flower_score {
+            self.last_flower_step = Some(self.steps);
+        }
+    }
+}
+
 impl Labeller<DockingPercept, DockingCues, EchoInfo> for DockingLabeller {
+    type Outcome = DockingOutcome;
+
+    fn outcome(&mut self, summary: &EpisodeSummary<EchoInfo>) -> Verdict<DockingOutcome> {
+        Verdict::Keep(self.judge(&summary.last_info))
+    }
+}
+
+/// The labeller over a recorded trace (`brooks view`), reading each step's `flower_score`
+/// from its recorded cues.
+impl TraceSink<serde_json::Value, serde_json::Value, EchoInfo> for DockingLabeller {
+    fn reset(&mut self, _episode: u64, _info: &EchoInfo) -> Result<(), TraceError> {
+        self.last_flower_step = None;
+        self.steps = 0;
+        Ok(())
+    }
+
+    fn record(&mut self, r: &StepRecord<'_, serde_json::Value, serde_json::Value, EchoInfo>) -> Result<(), TraceError> {
+        let score = r.cues["flower_score"].as_f64().ok_or_else(|| {
+            TraceError::Json(serde::de::Error::custom(format!(
+                "step {}: the recorded cues have no `flower_score`",
+                r.step
+            )))
+        })?;
+        self.observe(r.step, score);
+        Ok(())
+    }
+}
+
+impl Labeller<serde_json::Value, serde_json::Value, EchoInfo> for DockingLabeller {
     type Outcome = DockingOutcome;
 
     fn outcome(&mut self, summary: &EpisodeSummary<EchoInfo>) -> Verdict<DockingOutcome> {

@@ -13,9 +13,9 @@
 //! | [`search`] | the search loop: fly on, turn toward a flower-like echo, cast in circles after a second without one |
 //! | [`dock`] | the docking loop: its turn law, velocity profile and endings |
 //! | [`labeller`] | the outcomes: docked, collision, wrong side, lost, timeout |
-//! | [`shadow`] | how often arbiters would have chosen otherwise on the same steps |
 //! | [`training`] | the three-loop SEN's training environment (the trainer of `brooks-sen`) |
 //! | [`assembly`] | [`NectarBat`]: the parts by name, the agent, the world, batteries |
+//! | [`task`] | [`DockingTask`]: nectar docking as the `docking` task every tool serves |
 //!
 //! The experiments are `docking/specs/*.toml`, embedded by [`experiments`].
 //!
@@ -49,9 +49,10 @@ pub mod experiments;
 pub mod flower;
 pub mod labeller;
 pub mod search;
-pub mod shadow;
 pub mod spectrum;
+pub mod task;
 pub mod training;
 
 pub use assembly::{ArbiterChoice, NectarBat};
 pub use error::DockingError;
+pub use task::DockingTask;
