@@ -3,9 +3,9 @@
 //! For the medians of the hot paths, use the criterion benchmarks (`cargo bench`).
 
 use brooks::{Environment, SeedTree};
-use brooks_bat::assembly::TrainingEnv;
 use brooks_bat::training::{BatchCurriculumEnv, CurriculumEnv, Schedule};
 use brooks_bat::{experiments, BankSpec, Bat};
+use brooks_tasks::{BankRequest, BenchRequest, TaskRegistry};
 use rand::Rng as _;
 use serde_json::json;
 use std::error::Error;
@@ -51,7 +51,8 @@ struct EnvArgs {
     /// Untimed steps first, so that the lazy bank is built (default: as many as --steps).
     #[arg(long)]
     warmup: Option<u64>,
-    /// The task (default: the SEN's training task).
+    /// The experiment whose training environment is timed, in its task (default: the SEN's
+    /// training experiment).
     #[arg(long, default_value = "specs/experiments/foraging.toml")]
     spec: PathBuf,
     #[arg(long, default_value = "procedural")]
@@ -63,54 +64,42 @@ struct EnvArgs {
     json: bool,
 }
 
-pub fn run(args: &BenchArgs) -> Result<(), Box<dyn Error>> {
+pub fn run(args: &BenchArgs, tasks: &TaskRegistry) -> Result<(), Box<dyn Error>> {
     match &args.what {
-        BenchCommand::Env(a) => env(a),
+        BenchCommand::Env(a) => env(a, tasks),
         BenchCommand::Train(a) => train(a),
     }
 }
 
-fn env(a: &EnvArgs) -> Result<(), Box<dyn Error>> {
+fn env(a: &EnvArgs, tasks: &TaskRegistry) -> Result<(), Box<dyn Error>> {
     let spec = experiments::load(&a.spec)?;
-    let bat = Bat::reference()?;
-    let bank = a.bank.open(&bat.catalog.classes, a.seed)?;
-    bank.warm()?;
-    let mut env = bat.training_env(&spec, bank.clone())?;
-    let mut rng = SeedTree::new(a.seed).child("bench-actions").rng();
-    let mut episode = 0u64;
-    env.reset(episode)?;
-    let mut step = |env: &mut TrainingEnv| -> Result<(), Box<dyn Error>> {
-        let action = rng.gen_range(0..2usize);
-        let t = env.step(&action)?;
-        if t.terminated || t.truncated {
-            episode += 1;
-            env.reset(episode)?;
-        }
-        Ok(())
+    let task = tasks.of_spec(&spec)?;
+    let request = BenchRequest {
+        steps: a.steps,
+        warmup: a.warmup.unwrap_or(a.steps),
+        seed: a.seed,
+        bank: BankRequest {
+            bank: a.bank.to_string(),
+            seed: a.seed,
+        },
     };
-    for _ in 0..a.warmup.unwrap_or(a.steps) {
-        step(&mut env)?;
-    }
-    let started = Instant::now();
-    for _ in 0..a.steps {
-        step(&mut env)?;
-    }
-    let seconds = started.elapsed().as_secs_f64();
-    let us_per_step = 1e6 * seconds / a.steps.max(1) as f64;
+    let figures = task.bench_env(&spec, &request)?;
+    let us_per_step = figures.us_per_step;
     let isa = brooks::isa::selected();
     println!(
-        "{} steps of the training env ({}) in {:.2} s: {:.1} µs per step, {:.0} steps/s; bank cache {:.0} MB; kernels on {isa}",
+        "{} steps of the training env ({}, task {}) in {:.2} s: {:.1} µs per step, {:.0} steps/s; bank cache {:.0} MB; kernels on {isa}",
         a.steps,
         spec.name,
-        seconds,
+        task.name(),
+        figures.seconds,
         us_per_step,
         1e6 / us_per_step,
-        bank.cached_bytes() as f64 / 1e6
+        figures.cached_bytes as f64 / 1e6
     );
     if a.json {
         println!(
             "{}",
-            json!({ "steps_per_s": 1e6 / us_per_step, "us_per_step": us_per_step, "instruction_set": isa })
+            json!({ "steps_per_s": 1e6 / us_per_step, "us_per_step": us_per_step, "instruction_set": isa, "task": task.name() })
         );
     }
     Ok(())

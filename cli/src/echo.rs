@@ -11,6 +11,7 @@
 //! only parses, checks the user's numbers against the bank grid and prints.
 
 use brooks_bat::{BankSpec, Bat};
+use brooks_tasks::TaskRegistry;
 use brooks_worlds::classes::{ClassId, ClassRegistry, ObjectClass};
 use brooks_worlds::cochlea::{Cochlea, FULL_BINS};
 use brooks_worlds::echo_bank::layout::write_layout;
@@ -131,9 +132,9 @@ struct ExportArgs {
     out: PathBuf,
 }
 
-pub fn run(args: &EchoArgs) -> Result<()> {
+pub fn run(args: &EchoArgs, tasks: &TaskRegistry) -> Result<()> {
     match &args.command {
-        EchoCommand::Synth(a) => synth(a),
+        EchoCommand::Synth(a) => synth(a, tasks),
         EchoCommand::Envelope(a) => envelope(a),
         EchoCommand::Bank(BankArgs {
             command: BankCommand::Export(a),
@@ -199,17 +200,29 @@ fn open_file_bank(bank: &BankSpec, classes: &ClassRegistry) -> Result<Box<dyn Ec
     }
 }
 
-/// The classes `brooks echo synth` renders: the reference bat's, and the nectar bat's flower
-/// (`brooks-docking`).
-fn synth_classes() -> Result<ClassRegistry> {
-    let mut classes = Bat::reference()?.catalog.classes.as_ref().clone();
-    brooks_docking::assembly::register_classes(&mut classes)?;
-    Ok(classes)
+/// The classes `brooks echo synth` renders: every class of every task this program serves
+/// (the reference bat's pole and plant, the nectar bat's flower, a user's own), the first
+/// task's registration winning where two tasks register a name.
+fn synth_classes(tasks: &TaskRegistry) -> Result<ClassRegistry> {
+    let mut all: Option<ClassRegistry> = None;
+    for task in tasks.iter() {
+        let classes = task.classes()?;
+        let Some(merged) = all.as_mut() else {
+            all = Some(classes.as_ref().clone());
+            continue;
+        };
+        for (_, class) in classes.iter() {
+            if merged.id(&class.name).is_none() {
+                merged.register(class.clone())?;
+            }
+        }
+    }
+    Ok(all.unwrap_or_default())
 }
 
-fn synth(a: &SynthArgs) -> Result<()> {
+fn synth(a: &SynthArgs, tasks: &TaskRegistry) -> Result<()> {
     let grid = BankGrid::reference();
-    let classes = &synth_classes()?;
+    let classes = &synth_classes(tasks)?;
     let id = class_of(classes, &a.class)?;
     let class = classes.class(id);
     if !a.aspect.is_finite() {
@@ -412,7 +425,7 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("registered: pole, plant"));
-        let with_flower = synth_classes().unwrap();
+        let with_flower = synth_classes(crate::App::new().tasks()).unwrap();
         let flower = with_flower.class(class_of(&with_flower, "flower").unwrap());
         assert!(flower.is_oriented());
     }

@@ -1,7 +1,8 @@
-//! The `brooks` command, as a library: each module is one subcommand (thin: parse, call the
-//! libraries, print), with the figures of `brooks reproduce` in [`figures`]. The bat itself
-//! is `brooks-bat`.
+//! The `brooks` command, as a library: [`App`] holds the tasks it serves (a user's crate adds
+//! its own), each other module is one subcommand (thin: parse, resolve the experiment's task,
+//! call it, print), with the figures in [`figures`].
 
+mod app;
 pub mod bench;
 pub mod compare;
 pub mod demo;
@@ -13,3 +14,5 @@ pub mod reproduce;
 pub mod run;
 pub mod train;
 pub mod view;
+
+pub use app::{App, AppError};

@@ -1,10 +1,8 @@
 //! `brooks replay TRACE.jsonl --episode K`: re-run one recorded episode from its seed and check
-//! that it reproduces the trace exactly, line for line.
+//! that it reproduces the trace exactly, line for line, in the task the trace names.
 
 use brooks::trace::{EpisodeHeader, TraceLine};
-use brooks::{run_episode, JsonlTrace, SeedTree};
-use brooks_bat::experiments::RunLabel;
-use brooks_bat::{ArbiterChoice, BankSpec, Bat, PolicySource};
+use brooks_tasks::{ArbiterRequest, BankRequest, ReplayRequest, RunLabel, TaskRegistry};
 use std::error::Error;
 use std::path::PathBuf;
 
@@ -19,7 +17,7 @@ pub struct ReplayArgs {
     policy: Option<PathBuf>,
 }
 
-pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
+pub fn run(args: &ReplayArgs, tasks: &TaskRegistry) -> Result<(), Box<dyn Error>> {
     let text = std::fs::read_to_string(&args.trace).map_err(|e| format!("{}: {e}", args.trace.display()))?;
     // The recorded lines of the episode, from its header to its end.
     let mut recorded: Vec<&str> = Vec::new();
@@ -39,49 +37,45 @@ pub fn run(args: &ReplayArgs) -> Result<(), Box<dyn Error>> {
         }
     }
     let header = header.ok_or_else(|| format!("{}: no episode {}", args.trace.display(), args.episode))?;
-    let label = RunLabel::parse(&header.label).map_err(|e| {
+    let path = args.trace.display().to_string();
+    let label = RunLabel::parse(&header.label).map_err(|_| {
         format!(
-            "{}: episode {} has no run label brooks can rebuild from ({e})",
-            args.trace.display(),
+            "{path}: episode {} has no run label brooks can rebuild from (its header's `label` is not one `brooks run` writes)",
             args.episode
         )
     })?;
-    let spec = label.experiment_spec(&format!("{} (from the trace)", label.experiment))?;
-    let bat = Bat::reference()?;
-    let bank = label
-        .bank
-        .parse::<BankSpec>()?
-        .open(&bat.catalog.classes, label.bank_seed)?;
+    let spec = label.experiment_spec(&format!("{} (from {path})", label.experiment))?;
+    let task = tasks.of_label(&label, &spec, &path)?;
     // The policy the trace names, unless the user gives another; the trace's must still be
     // the one it was recorded with.
-    let policy = match (&args.policy, &label.policy) {
-        (Some(path), _) => Some(PolicySource::File(path.clone())),
-        (None, Some(recorded)) => Some(recorded.parse::<PolicySource>()?),
-        (None, None) => None,
+    let policy = args
+        .policy
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .or(label.policy.clone());
+    let request = ReplayRequest {
+        arbiter: ArbiterRequest {
+            name: Some(label.arbiter.clone()),
+            policy,
+        },
+        bank: BankRequest {
+            bank: label.bank.clone(),
+            seed: label.bank_seed,
+        },
+        episode: header.episode,
+        seed: header.seed,
+        label: header.label.clone(),
+        percepts: recorded.iter().any(|l| l.contains("\"percept\":")),
     };
-    let choice = ArbiterChoice::new(&bat.arbiters, Some(&label.arbiter), policy.as_ref())?;
-    let hash = choice.policy().map(|p| p.hash.clone());
-    if args.policy.is_none() && hash != label.policy_hash {
+    let replayed = task.replay(&spec, &request)?;
+    if args.policy.is_none() && replayed.policy_hash != label.policy_hash {
         return Err(format!(
             "{} is not the policy the trace was recorded with (content hash differs)",
             label.policy.as_deref().unwrap_or("the default policy")
         )
         .into());
     }
-    let percepts = recorded.iter().any(|l| l.contains("\"percept\":"));
-    let mut agent = bat.agent(&spec, choice.build(&bat.arbiters)?)?;
-    let mut world = bat.echo_vr(&spec, &bat.world_of(&spec)?, bank);
-    let mut trace = JsonlTrace::new(Vec::new()).with_percepts(percepts);
-    run_episode(
-        &mut agent,
-        &mut world,
-        header.episode,
-        SeedTree::new(header.seed),
-        &spec.run.rules(),
-        &header.label,
-        &mut trace,
-    )?;
-    let replayed = String::from_utf8(trace.into_inner())?;
+    let replayed = String::from_utf8(replayed.lines)?;
     let replayed: Vec<&str> = replayed.lines().collect();
     for (i, (a, b)) in recorded.iter().zip(&replayed).enumerate() {
         if a != b {

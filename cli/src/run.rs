@@ -1,23 +1,22 @@
 //! `brooks run SPEC [--arbiter NAME | --policy FILE]`: a battery of an experiment on all
-//! cores, labelled by the experiment's protocol (docs/reference-model.md §5.8).
+//! cores, flown and labelled by the experiment's task.
 
 use brooks::battery::TraceMode;
-use brooks_bat::experiments::{self, RunLabel};
-use brooks_bat::{ArbiterChoice, BankSpec, Bat, PolicySource};
-use brooks_worlds::outcome::{ForagingRates, Label};
+use brooks_tasks::{ArbiterRequest, BankRequest, BatteryRequest, RunLabel, TaskRegistry, TaskReport};
+use brooks_worlds::experiment::ExperimentSpec;
 use std::error::Error;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct RunArgs {
-    /// Experiment spec (e.g. specs/experiments/box-maze.toml).
+    /// Experiment spec (e.g. specs/experiments/box-maze.toml, docking/specs/meadow.toml).
     spec: PathBuf,
-    /// The arbiter, by registered name: sen, rule, oracle, priority, fixed:LOOP, random
-    /// (default: the spec's `agent.arbiter`, else rule).
+    /// The arbiter, by its name in the task's registry (`brooks tasks` lists them; default:
+    /// the spec's `agent.arbiter`, else the task's default).
     #[arg(long)]
     arbiter: Option<String>,
-    /// Fly the SEN of this policy file (default for `--arbiter sen`: the committed policy).
+    /// Fly the SEN of this policy file (default for `--arbiter sen`: the task's committed policy).
     #[arg(long)]
     policy: Option<PathBuf>,
     /// Episodes (default: the spec's).
@@ -28,15 +27,15 @@ pub struct RunArgs {
     seed: u64,
     /// Echo bank: procedural (embedded), measured:DIR or layout:DIR.
     #[arg(long, default_value = "procedural")]
-    bank: BankSpec,
+    bank: String,
     /// Seed of the procedural bank.
     #[arg(long, default_value_t = 1)]
     bank_seed: u64,
     /// Write every episode's JSON Lines trace here.
     #[arg(long)]
     trace: Option<PathBuf>,
-    /// Also record each step's percept (both ears' envelopes) in the trace, for `brooks view`'s
-    /// ears and echo waterfall; traces grow about fourfold.
+    /// Also record each step's percept (the task's channels: both ears' envelopes, a
+    /// spectrum) in the trace, for `brooks view`; traces grow about fourfold.
     #[arg(long, requires = "trace")]
     trace_percepts: bool,
     /// Print one JSON object as the last line of stdout.
@@ -44,73 +43,96 @@ pub struct RunArgs {
     json: bool,
 }
 
-pub fn run(args: &RunArgs) -> Result<(), Box<dyn Error>> {
-    let spec = experiments::load(&args.spec)?;
-    let spec_text = std::fs::read_to_string(&args.spec).map_err(|e| format!("{}: {e}", args.spec.display()))?;
-    let bat = Bat::reference()?;
-    let policy = args.policy.clone().map(PolicySource::File);
-    let name = args.arbiter.as_deref().or(spec.agent.arbiter.as_deref());
-    let choice = ArbiterChoice::new(&bat.arbiters, name, policy.as_ref())?;
-    let bank = args.bank.open(&bat.catalog.classes, args.bank_seed)?;
-    let mut config = bat.battery_config(&spec, args.episodes.unwrap_or(spec.run.episodes), args.seed);
-    config.label = RunLabel {
+/// The experiment at `path`, with its TOML (which run labels carry).
+pub fn load_spec(path: &Path) -> Result<(ExperimentSpec, String), Box<dyn Error>> {
+    let spec = ExperimentSpec::load(path)?;
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok((spec, text))
+}
+
+/// The run label of a battery of `spec` (the task fills in its name, arbiter and policy).
+pub fn run_label(spec: &ExperimentSpec, text: &str, bank: &BankRequest) -> RunLabel {
+    RunLabel {
         experiment: spec.name.clone(),
-        spec: spec_text,
-        dir: RunLabel::dir_of(&spec),
-        arbiter: choice.name().to_string(),
-        policy: choice.policy().map(|p| p.source.to_string()),
-        policy_hash: choice.policy().map(|p| p.hash.clone()),
-        bank: args.bank.to_string(),
-        bank_seed: args.bank_seed,
+        task: None,
+        spec: text.to_string(),
+        dir: RunLabel::dir_of(spec),
+        arbiter: String::new(),
+        policy: None,
+        policy_hash: None,
+        bank: bank.bank.clone(),
+        bank_seed: bank.seed,
     }
-    .to_label();
+}
+
+/// `--episodes`, refusing 0, or the spec's.
+pub fn episodes(given: Option<u64>, spec: &ExperimentSpec) -> Result<u64, Box<dyn Error>> {
+    match given {
+        Some(0) => Err("--episodes 0: a battery needs at least one episode".into()),
+        Some(n) => Ok(n),
+        None => Ok(spec.run.episodes),
+    }
+}
+
+pub fn run(args: &RunArgs, tasks: &TaskRegistry) -> Result<(), Box<dyn Error>> {
+    let (spec, text) = load_spec(&args.spec)?;
+    let task = tasks.of_spec(&spec)?;
+    let bank = BankRequest {
+        bank: args.bank.clone(),
+        seed: args.bank_seed,
+    };
+    let arbiter = ArbiterRequest {
+        name: args.arbiter.clone(),
+        policy: args.policy.as_ref().map(|p| p.display().to_string()),
+    };
+    let mut request = BatteryRequest::new(arbiter, episodes(args.episodes, &spec)?, args.seed);
+    request.label = Some(run_label(&spec, &text, &bank));
+    request.bank = bank;
     if args.trace.is_some() {
-        config.trace = TraceMode::All;
-        config.trace_percepts = args.trace_percepts;
+        request.trace = TraceMode::All;
+        request.trace_percepts = args.trace_percepts;
     }
     let started = Instant::now();
-    let report = bat.battery(&spec, bank, &choice, &config)?;
+    let report = task.battery(&spec, &request)?;
     let seconds = started.elapsed().as_secs_f64();
     if let Some(path) = &args.trace {
-        std::fs::write(path, &report.traces).map_err(|e| format!("{}: {e}", path.display()))?;
+        std::fs::write(path, &report.report.traces).map_err(|e| format!("{}: {e}", path.display()))?;
     }
-    let rates = report.rates();
     println!(
-        "{}: {} episodes ({} attempts) with arbiter {}, bank {} — {:.1} s",
+        "{}: {} episodes ({} attempts) of task {} with arbiter {}, bank {} — {:.1} s",
         spec.name,
-        report.episodes.len(),
-        report.attempts,
-        choice.name(),
+        report.report.episodes.len(),
+        report.report.attempts,
+        task.name(),
+        report.arbiter,
         args.bank,
         seconds
     );
-    for label in Label::ALL {
-        println!("  {:<22} {:6.1} %", label.name(), 100.0 * rates.of(label));
+    print_rates(&report);
+    if args.json {
+        println!("{}", report.summary);
     }
-    println!("  {:<22} {:6.1} %", "collision (all)", 100.0 * rates.collision);
+    Ok(())
+}
+
+/// The task's rates, one a line, and the share of steps each loop drove.
+fn print_rates(report: &TaskReport) {
+    for rate in &report.rates {
+        let note = if rate.note.is_empty() {
+            String::new()
+        } else {
+            format!("   ({})", rate.note)
+        };
+        match rate.value {
+            Some(v) => println!("  {:<22} {:6.1} %{note}", rate.key, 100.0 * v),
+            None => println!("  {:<22}    n/a{note}", rate.key),
+        }
+    }
     let shares: Vec<String> = report
+        .report
         .loop_shares()
         .iter()
         .map(|(name, v)| format!("{name} {:.1} %", 100.0 * v))
         .collect();
     println!("  {:<22} {}", "loops driving", shares.join(", "));
-    // By our reading of its notebook, the paper's reported success counts this way
-    // (worlds/src/outcome.rs); a trap has no success to relax.
-    let Some(labels) = &spec.protocol.labels else {
-        return Err(format!("{}: the foraging protocol needs `protocol.labels`", spec.origin).into());
-    };
-    if labels.trap {
-        println!("  {:<22}    n/a   (trap: no success)", "relaxed success");
-    } else {
-        println!(
-            "  {:<22} {:6.1} %   (food contact within {}°, as the paper counts by our reading)",
-            "relaxed success",
-            100.0 * rates.relaxed_success,
-            labels.relaxed_cone_deg
-        );
-    }
-    if args.json {
-        println!("{}", brooks_bat::battery::summary(&spec, &report));
-    }
-    Ok(())
 }

@@ -100,15 +100,14 @@ fn compare_draws_the_docking_figures() {
             );
         }
     }
+    // Every task draws its comparison: the foraging bat's paths among the plants, too.
     let foraging = root().join("specs/experiments/box-maze.toml");
-    let o = brooks(&[
-        "compare",
-        foraging.to_str().unwrap(),
-        "--figures",
-        figures.to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("--figures draws docking comparisons"));
+    let o = compare(&foraging, "2", "rule", &["--figures", figures.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for what in ["paths", "speed", "outcomes"] {
+        let file = figures.join(format!("box-maze-rule-{what}.png"));
+        assert!(std::fs::metadata(&file).is_ok(), "{}", file.display());
+    }
 }
 
 /// `brooks train` on a docking schedule trains the three-loop SEN with the trainer of the
@@ -161,4 +160,149 @@ fn train_writes_a_three_loop_policy_that_compare_flies() {
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("agent.loops") && err.contains("\"dock\""), "{err}");
+}
+
+fn inline_data(page: &str) -> serde_json::Value {
+    let start = page.find(r#"id="brooks-data">"#).unwrap() + r#"id="brooks-data">"#.len();
+    let len = page[start..].find("</script>").unwrap();
+    serde_json::from_str(&page[start..start + len]).unwrap()
+}
+
+/// The docking task through the command line: `brooks run` gives the rates `brooks compare`
+/// gives on the same seeds, its trace replays exactly, and `brooks view` draws it with the
+/// flower and labels its episodes as the battery did.
+#[test]
+fn run_replay_and_view_fly_the_docking_task() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = root().join("docking/specs/meadow.toml");
+    let trace = dir.path().join("meadow.jsonl");
+    let o = brooks(&[
+        "run",
+        spec.to_str().unwrap(),
+        "--arbiter",
+        "subsumption",
+        "--episodes",
+        "3",
+        "--seed",
+        "2",
+        "--json",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--trace-percepts",
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("of task docking with arbiter subsumption"), "{stdout}");
+    let run: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+    assert_eq!(run["task"], "docking");
+    let o = compare(&spec, "3", "subsumption", &["--seed", "2", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let compared: serde_json::Value =
+        serde_json::from_str(String::from_utf8_lossy(&o.stdout).lines().last().unwrap()).unwrap();
+    assert_eq!(run["rates"], compared["arbiters"]["subsumption"]["rates"]);
+    // The header names the task and the arbiter by the names they were registered under.
+    let text = std::fs::read_to_string(&trace).unwrap();
+    let header: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    let label: serde_json::Value = serde_json::from_str(header["label"].as_str().unwrap()).unwrap();
+    assert_eq!(
+        (label["task"].as_str(), label["arbiter"].as_str()),
+        (Some("docking"), Some("subsumption"))
+    );
+    for episode in ["0", "2"] {
+        let o = brooks(&["replay", trace.to_str().unwrap(), "--episode", episode]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(String::from_utf8_lossy(&o.stdout).contains("reproduced exactly"));
+    }
+    // A tampered step no longer replays.
+    let tampered = dir.path().join("tampered.jsonl");
+    std::fs::write(&tampered, text.replacen("\"step\":3,", "\"step\":4,", 1)).unwrap();
+    let o = brooks(&["replay", tampered.to_str().unwrap(), "--episode", "0"]);
+    assert_eq!(o.status.code(), Some(1));
+    // The viewer rebuilds the meadow (the flower among the plants) and labels every episode
+    // with the docking labels, as the battery counted them.
+    let page = dir.path().join("meadow.html");
+    let o = brooks(&["view", trace.to_str().unwrap(), "--out", page.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let data = inline_data(&std::fs::read_to_string(&page).unwrap());
+    let view = &data["episodes"]["0/0"];
+    let classes: Vec<&str> = view["arena"]["classes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert!(classes.contains(&"flower") && classes.contains(&"plant"), "{classes:?}");
+    assert_eq!(view["loops"], serde_json::json!(["avoid", "search", "dock"]));
+    let labels: Vec<&str> = data["traces"][0]["episodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["outcome"].as_str().unwrap())
+        .collect();
+    for (label, rate) in run["rates"].as_object().unwrap() {
+        let share = labels.iter().filter(|l| **l == label).count() as f64 / labels.len() as f64;
+        assert_eq!(Some(share), rate.as_f64(), "{label}: {labels:?} against {run}");
+    }
+}
+
+/// Bad input names the file and the key: an unknown task, a battery of no episodes, a trace
+/// naming a task this program does not have, a trace whose task and experiment disagree.
+#[test]
+fn unknown_tasks_and_empty_batteries_are_refused_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let meadow = root().join("docking/specs/meadow.toml");
+    let text = std::fs::read_to_string(&meadow).unwrap();
+    let moth = dir.path().join("moth.toml");
+    std::fs::write(&moth, text.replace("task = \"docking\"", "task = \"moth\"")).unwrap();
+    let o = brooks(&["run", moth.to_str().unwrap(), "--episodes", "1"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("moth.toml: key `agent.task`: unknown task `moth`; registered: foraging, docking"),
+        "{err}"
+    );
+    // Without its task the meadow is the default task's, which says what is missing.
+    let untasked = dir.path().join("untasked.toml");
+    std::fs::write(&untasked, text.replace("task = \"docking\"\n", "")).unwrap();
+    let o = brooks(&["run", untasked.to_str().unwrap(), "--episodes", "1"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("key `agent.cues`") && err.contains("agent.task"), "{err}");
+    let o = brooks(&["run", meadow.to_str().unwrap(), "--episodes", "0"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--episodes 0"));
+    // A trace of a task this program does not have, and one whose label and spec disagree.
+    let trace = dir.path().join("meadow.jsonl");
+    let o = brooks(&[
+        "run",
+        meadow.to_str().unwrap(),
+        "--episodes",
+        "1",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let recorded = std::fs::read_to_string(&trace).unwrap();
+    for (name, from, to, expected) in [
+        (
+            "moth.jsonl",
+            r#"\"task\":\"docking\""#,
+            r#"\"task\":\"moth\""#,
+            "unknown task `moth`",
+        ),
+        (
+            "mixed.jsonl",
+            r#"\"task\":\"docking\""#,
+            r#"\"task\":\"foraging\""#,
+            "the trace names task `foraging`, but its experiment's `agent.task` is `docking`",
+        ),
+    ] {
+        let bad = dir.path().join(name);
+        assert!(recorded.contains(from), "{recorded:.300}");
+        std::fs::write(&bad, recorded.replace(from, to)).unwrap();
+        let o = brooks(&["replay", bad.to_str().unwrap(), "--episode", "0"]);
+        assert_eq!(o.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(name) && err.contains(expected), "{err}");
+    }
 }

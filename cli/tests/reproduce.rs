@@ -184,12 +184,16 @@ fn compare_runs_the_same_episodes_under_each_arbiter() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("| oracle |") && text.contains("| fixed:avoid |"));
     let json: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
-    assert_eq!(json["arbiters"]["fixed:avoid"]["success"], 0.0);
+    assert_eq!(json["task"], "foraging");
+    assert_eq!(json["arbiters"]["fixed:avoid"]["rates"]["success"], 0.0);
     // Every loop is in the table and the JSON: fixed:avoid never lets approach drive.
     assert!(text.contains("avoid 100.0, approach 0.0"), "{text}");
-    assert_eq!(json["loop_shares"]["fixed:avoid"]["avoid"], 1.0);
-    assert_eq!(json["loop_shares"]["fixed:avoid"]["approach"], 0.0);
-    let oracle = &json["loop_shares"]["oracle"];
+    assert_eq!(json["arbiters"]["fixed:avoid"]["loop_shares"]["avoid"], 1.0);
+    assert_eq!(json["arbiters"]["fixed:avoid"]["loop_shares"]["approach"], 0.0);
+    // A fixed arbiter and the rule disagree on some steps; fixed:avoid with itself never.
+    let differ = &json["arbiters"]["fixed:avoid"]["decisions_differ"];
+    assert!(differ["rule"].as_f64().unwrap() > 0.0, "{differ}");
+    let oracle = &json["arbiters"]["oracle"]["loop_shares"];
     let total = oracle["avoid"].as_f64().unwrap() + oracle["approach"].as_f64().unwrap();
     assert!((total - 1.0).abs() < 1e-12, "{oracle}");
 }

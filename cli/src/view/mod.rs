@@ -5,8 +5,8 @@
 //! the file and line, never a broken page), turned into the page's data ([`page`], whose
 //! contract with the page is `PAGE.md`), and either inlined into one self-contained HTML file
 //! ([`html`]) or served on 127.0.0.1 ([`serve`]), which fetches episodes as the reader picks
-//! them. What only the bat knows, the arena and the protocol's outcome labels, comes from the
-//! run label of each trace's header through `brooks-bat` ([`run_context`]).
+//! them. What only the task knows, the arena and the protocol's outcome labels, comes from the
+//! run label of each trace's header through the task it names ([`run_context`]).
 
 mod html;
 pub mod page;
@@ -17,6 +17,7 @@ pub use html::render;
 pub use run_context::RunContext;
 
 use brooks::trace::read::{RecordedEpisode, TraceReadError, TraceReader};
+use brooks_tasks::TaskRegistry;
 use page::{episode_key, EpisodeSummary, EpisodeView, PageData, TraceIndex};
 use std::collections::{BTreeMap, HashMap};
 use std::error::Error;
@@ -80,14 +81,20 @@ impl IndexedTrace {
 
     /// Convert a recorded episode of this trace (number `trace` on the page), with the run
     /// context of its header's label (built once per distinct label).
-    fn convert(&mut self, trace: usize, episode: &RecordedEpisode) -> Result<EpisodeView, TraceReadError> {
+    fn convert(
+        &mut self,
+        trace: usize,
+        episode: &RecordedEpisode,
+        tasks: &TaskRegistry,
+    ) -> Result<EpisodeView, TraceReadError> {
         let path = self.display();
         let label = &episode.header.label;
         if !self.context.contains_key(label) {
-            self.context.insert(label.clone(), RunContext::of_label(label, &path));
+            self.context
+                .insert(label.clone(), RunContext::of_label(label, &path, tasks));
         }
         let context = &self.context[label];
-        let outcome = context.outcome(&path, episode)?;
+        let outcome = context.outcome(&path, episode, tasks)?;
         page::episode_view(
             &path,
             trace,
@@ -99,7 +106,12 @@ impl IndexedTrace {
     }
 
     /// Read episode `k` again from the file (the served page asks for episodes one by one).
-    pub fn episode_view(&mut self, trace: usize, k: u64) -> Result<EpisodeView, Box<dyn Error + Send + Sync>> {
+    pub fn episode_view(
+        &mut self,
+        trace: usize,
+        k: u64,
+        tasks: &TaskRegistry,
+    ) -> Result<EpisodeView, Box<dyn Error + Send + Sync>> {
         let located = self
             .episodes
             .iter()
@@ -118,7 +130,7 @@ impl IndexedTrace {
                     self.display()
                 )
             })?;
-        Ok(self.convert(trace, &episode)?)
+        Ok(self.convert(trace, &episode, tasks)?)
     }
 }
 
@@ -127,6 +139,7 @@ impl IndexedTrace {
 fn index_trace(
     path: &Path,
     trace: usize,
+    tasks: &TaskRegistry,
     mut keep: impl FnMut(&EpisodeView) -> Result<bool, serde_json::Error>,
 ) -> Result<(IndexedTrace, Vec<EpisodeView>), Box<dyn Error>> {
     let file = File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -159,7 +172,7 @@ fn index_trace(
             )
             .into());
         }
-        let view = indexed.convert(trace, &episode)?;
+        let view = indexed.convert(trace, &episode, tasks)?;
         let inline = keep(&view)?;
         indexed.episodes.push(Located {
             summary: EpisodeSummary {
@@ -195,6 +208,7 @@ pub fn build(
     paths: &[PathBuf],
     episode: Option<u64>,
     inline: bool,
+    tasks: &TaskRegistry,
 ) -> Result<(PageData, Vec<IndexedTrace>), Box<dyn Error>> {
     if paths.is_empty() {
         return Err("brooks view needs a trace".into());
@@ -208,7 +222,7 @@ pub fn build(
     for (t, path) in paths.iter().enumerate() {
         let first = t == 0;
         let mut taken = 0;
-        let (indexed, kept) = index_trace(path, t, |view| {
+        let (indexed, kept) = index_trace(path, t, tasks, |view| {
             if !inline {
                 return Ok(false);
             }
@@ -259,10 +273,10 @@ pub fn build(
     Ok((data, traces))
 }
 
-pub fn run(args: &ViewArgs) -> Result<(), Box<dyn Error>> {
-    let (data, traces) = build(&args.traces, args.episode, !args.serve)?;
+pub fn run(args: &ViewArgs, tasks: &TaskRegistry) -> Result<(), Box<dyn Error>> {
+    let (data, traces) = build(&args.traces, args.episode, !args.serve, tasks)?;
     if args.serve {
-        return serve::serve(data, traces, args.port);
+        return serve::serve(data, traces, args.port, tasks);
     }
     let out = args
         .out

@@ -1,29 +1,28 @@
-//! What the run label of a trace's header lets the viewer rebuild through the bat library: the
-//! experiment's name, its arena (objects by class, the field of view) and its protocol's
-//! labeller, which labels each recorded episode as the battery did while it flew it.
+//! What the run label of a trace's header lets the viewer rebuild through the task it names:
+//! the experiment's name, its arena (objects by class, the field of view) and its labeller,
+//! which labels each recorded episode as the battery did while it flew it.
 //!
 //! A trace without such a label (a toy world's, a user's own runner's) is still viewed: without
 //! an arena, and with the plain outcome (terminated, truncated, the loop ending).
 
 use super::page::{plain_outcome, ArenaView, ClassView, FieldOfView, ObjectView};
-use brooks::battery::{EpisodeOutcome, Verdict};
+use brooks::battery::Verdict;
 use brooks::trace::read::{RecordedEpisode, TraceReadError};
-use brooks_bat::experiments::RunLabel;
-use brooks_bat::Bat;
-use brooks_worlds::echo_vr::EchoInfo;
-use brooks_worlds::outcome::ForagingLabeller;
+use brooks_tasks::{RunLabel, Task, TaskRegistry};
+use brooks_worlds::experiment::ExperimentSpec;
 
 #[derive(Clone, Debug, Default)]
 pub struct RunContext {
     pub experiment: Option<String>,
     pub arena: Option<ArenaView>,
-    labeller: Option<ForagingLabeller>,
+    /// The task and the experiment whose labeller labels the episodes.
+    labelled_by: Option<(String, ExperimentSpec)>,
 }
 
 impl RunContext {
     /// Rebuild what `label` (a header's `label`) names; what cannot be rebuilt is left out,
     /// with a warning for a label that names a run brooks should know.
-    pub fn of_label(label: &str, path: &str) -> Self {
+    pub fn of_label(label: &str, path: &str, tasks: &TaskRegistry) -> Self {
         let Ok(run) = RunLabel::parse(label) else {
             return Self::default();
         };
@@ -31,42 +30,15 @@ impl RunContext {
             experiment: Some(run.experiment.clone()),
             ..Self::default()
         };
-        let built = (|| -> Result<(ArenaView, Option<ForagingLabeller>), Box<dyn std::error::Error>> {
+        let built = (|| -> Result<(ArenaView, String, ExperimentSpec), Box<dyn std::error::Error>> {
             let spec = run.experiment_spec(&format!("{} (from {path})", run.experiment))?;
-            let bat = Bat::reference()?;
-            let world = bat.world_of(&spec)?;
-            let classes = &bat.catalog.classes;
-            let arena = ArenaView {
-                classes: classes
-                    .iter()
-                    .map(|(_, c)| ClassView {
-                        name: c.name.clone(),
-                        contact_radius_m: c.contact_radius_m,
-                        oriented: c.is_oriented(),
-                    })
-                    .collect(),
-                objects: world
-                    .arena
-                    .objects
-                    .iter()
-                    .map(|o| ObjectView {
-                        x: o.position.x,
-                        y: o.position.y,
-                        class: o.class.index(),
-                        orientation_deg: o.orientation_deg,
-                    })
-                    .collect(),
-                view: Some(FieldOfView {
-                    range_m: spec.synthesis.view.range_m,
-                    half_angle_deg: spec.synthesis.view.half_angle_deg,
-                }),
-            };
-            Ok((arena, bat.labeller(&spec).ok()))
+            let task = tasks.of_label(&run, &spec, path)?;
+            Ok((arena_of(task, &spec)?, task.name().to_string(), spec))
         })();
         match built {
-            Ok((arena, labeller)) => {
+            Ok((arena, task, spec)) => {
                 context.arena = Some(arena);
-                context.labeller = labeller;
+                context.labelled_by = Some((task, spec));
             }
             Err(e) => tracing::warn!(
                 "{path}: the run of experiment `{}` cannot be rebuilt ({e}); showing it without its arena and labels",
@@ -76,15 +48,63 @@ impl RunContext {
         context
     }
 
-    /// The episode's outcome: its protocol's label, else how it ended.
-    pub fn outcome(&self, path: &str, episode: &RecordedEpisode) -> Result<String, TraceReadError> {
-        let Some(labeller) = &self.labeller else {
+    /// The episode's outcome: its task's label, else how it ended.
+    pub fn outcome(
+        &self,
+        path: &str,
+        episode: &RecordedEpisode,
+        tasks: &TaskRegistry,
+    ) -> Result<String, TraceReadError> {
+        let labelled = self
+            .labelled_by
+            .as_ref()
+            .and_then(|(name, spec)| Some((tasks.get(Some(name), path, "label.task").ok()?, spec)));
+        let Some((task, spec)) = labelled else {
             return Ok(plain_outcome(episode));
         };
-        let mut labeller = labeller.clone();
-        Ok(match episode.label::<EchoInfo, _>(path, &mut labeller)? {
-            Verdict::Keep(outcome) => outcome.label().to_string(),
-            Verdict::Discard => "discarded by the protocol".to_string(),
+        Ok(match task.label_recorded(spec, path, episode) {
+            Ok(Verdict::Keep(label)) => label,
+            Ok(Verdict::Discard) => "discarded by the protocol".to_string(),
+            Err(brooks_tasks::TaskError::Unsupported { .. }) => plain_outcome(episode),
+            Err(e) => {
+                return Err(TraceReadError {
+                    path: path.to_string(),
+                    line: episode.end_line,
+                    reason: e.to_string(),
+                })
+            }
         })
     }
+}
+
+/// The arena of `spec` as the page draws it: every class of the task, every object, the
+/// field of view.
+fn arena_of(task: &dyn Task, spec: &ExperimentSpec) -> Result<ArenaView, Box<dyn std::error::Error>> {
+    let world = task.world(spec)?;
+    let classes = task.classes()?;
+    Ok(ArenaView {
+        classes: classes
+            .iter()
+            .map(|(_, c)| ClassView {
+                name: c.name.clone(),
+                contact_radius_m: c.contact_radius_m,
+                oriented: c.is_oriented(),
+            })
+            .collect(),
+        objects: world
+            .arena
+            .objects
+            .iter()
+            .map(|o| ObjectView {
+                x: o.position.x,
+                y: o.position.y,
+                class: o.class.index(),
+                orientation_deg: o.orientation_deg,
+            })
+            .collect(),
+        view: Some(FieldOfView {
+            range_m: spec.synthesis.view.range_m,
+            half_angle_deg: spec.synthesis.view.half_angle_deg,
+        }),
+    })
 }

@@ -4,10 +4,16 @@
 
 use super::page::PageData;
 use super::{html, IndexedTrace};
+use brooks_tasks::TaskRegistry;
 use std::error::Error;
 use tiny_http::{Header, Response, Server};
 
-pub fn serve(data: PageData, mut traces: Vec<IndexedTrace>, port: u16) -> Result<(), Box<dyn Error>> {
+pub fn serve(
+    data: PageData,
+    mut traces: Vec<IndexedTrace>,
+    port: u16,
+    tasks: &TaskRegistry,
+) -> Result<(), Box<dyn Error>> {
     let server = Server::http(("127.0.0.1", port)).map_err(|e| format!("cannot listen on 127.0.0.1:{port}: {e}"))?;
     let address = server.server_addr().to_ip().ok_or("the server has no IP address")?;
     let page = html::served(&data.title);
@@ -32,7 +38,7 @@ pub fn serve(data: PageData, mut traces: Vec<IndexedTrace>, port: u16) -> Result
             "/" | "/index.html" => (200, page.clone(), "text/html; charset=utf-8"),
             "/index.json" => (200, index.clone(), "application/json"),
             path => match episode_request(path) {
-                Some((t, k)) if t < traces.len() => match traces[t].episode_view(t, k) {
+                Some((t, k)) if t < traces.len() => match traces[t].episode_view(t, k, tasks) {
                     Ok(view) => match serde_json::to_string(&view) {
                         Ok(json) => (200, json, "application/json"),
                         Err(e) => (500, e.to_string(), "text/plain; charset=utf-8"),
