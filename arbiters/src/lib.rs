@@ -10,6 +10,7 @@
 //! | [`Utility`] | a scorer per loop from the input, the highest score drives, with hysteresis (big-brain's scorers and pickers) |
 //! | [`EchoRule`] | the echo-only bat baseline: approach an isolated short packet, else avoid |
 //! | [`Oracle`] | approach when the world's ground truth puts the food within hearing (privileged) |
+//! | [`Registered`] | another arbiter, under the name it was registered and chosen by (what traces print) |
 //! | [`Shadowed`] | one arbiter drives; others are asked on the same steps, and their disagreements counted (`brooks compare`) |
 //!
 //! The learned strategy-selection network (the SEN) is the `brooks-sen` crate, so that these
@@ -24,6 +25,7 @@ pub mod fusion;
 pub mod oracle;
 pub mod priority;
 pub mod random;
+pub mod registered;
 pub mod rule;
 pub mod shadow;
 pub mod utility;
@@ -34,6 +36,7 @@ pub use fusion::Fusion;
 pub use oracle::{Oracle, OracleConfig};
 pub use priority::{Layer, Priority};
 pub use random::RandomChoice;
+pub use registered::Registered;
 pub use rule::{Comparison, Rule, RuleError, Threshold, ThresholdSpec};
 pub use shadow::{Disagreements, Shadowed};
 pub use utility::{Scorer, Utility};

@@ -12,15 +12,17 @@ use brooks::spec::AgentSpec;
 use brooks::{
     Agent, Arbiter, ArbiterInput, AssemblyError, Behavior, BinauralEnvelope, BoxedBehavior, CueExtractor, SelectionEnv,
 };
-use brooks_arbiters::{EchoRule, EchoRuleConfig, Fixed, Layer, Oracle, OracleConfig, Priority, RandomChoice};
+use brooks_arbiters::{
+    EchoRule, EchoRuleConfig, Fixed, Layer, Oracle, OracleConfig, Priority, RandomChoice, Registered,
+};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
-use brooks_worlds::arena::{ArenaRegistry, ArenaSpec};
+use brooks_worlds::arena::{ArenaRef, ArenaRegistry, ArenaSpec};
 use brooks_worlds::classes::{reference, ClassRegistry};
 use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoVr;
 use brooks_worlds::experiment::{Catalog, ExperimentSpec, World};
-use brooks_worlds::outcome::ForagingLabeller;
+use brooks_worlds::outcome::{ForagingLabeller, LabelRules, Sides};
 use std::sync::Arc;
 
 /// A loop of the bat.
@@ -62,6 +64,16 @@ pub const REFERENCE_ARENAS: [(&str, &str); 2] = [
     ("box", include_str!("../../specs/arenas/box.toml")),
     ("donut", include_str!("../../specs/arenas/donut.toml")),
 ];
+
+/// How the foraging labeller tells `miss` from `wrong_way` when the experiment does not say
+/// (`labels.sides`): by the paper's last recorded y in the paper's arenas, where it means
+/// "out of the start tunnel"; by the target's distance in any other, where y means nothing.
+fn sides_of(spec: &ExperimentSpec) -> Sides {
+    match &spec.arena {
+        ArenaRef::Named(name) if REFERENCE_ARENAS.iter().any(|(n, _)| n == name) => Sides::Y,
+        _ => Sides::Target,
+    }
+}
 
 /// The reference model's world parts: the pole and the plant, the box and the donut.
 pub fn reference_catalog() -> Result<Catalog, BatError> {
@@ -201,7 +213,10 @@ impl Bat {
         let protocol = &spec.protocol;
         match (protocol.labeller.as_str(), &protocol.labels) {
             ("foraging", Some(labels)) => Ok(ForagingLabeller::new(
-                *labels,
+                LabelRules {
+                    sides: Some(labels.sides.unwrap_or_else(|| sides_of(spec))),
+                    ..*labels
+                },
                 protocol.redraw_timeouts,
                 protocol.successes_only,
             )),
@@ -357,8 +372,10 @@ impl ArbiterChoice {
     }
 
     /// A fresh arbiter (one per worker of a battery).
+    /// It is named as chosen (`fixed:avoid`), whatever its type calls itself.
     pub fn build(&self, registry: &ArbiterRegistry) -> Result<BatArbiter, AssemblyError> {
-        Ok(registry.make(&self.name, &self.args)?)
+        let arbiter = registry.make(&self.name, &self.args)?;
+        Ok(Box::new(Registered::new(self.name.clone(), arbiter)))
     }
 }
 
@@ -368,6 +385,22 @@ mod tests {
 
     fn spec() -> ExperimentSpec {
         crate::experiments::embedded("box-maze").unwrap()
+    }
+
+    #[test]
+    fn miss_and_wrong_way_are_told_by_y_only_in_the_papers_arenas() {
+        let bat = Bat::reference().unwrap();
+        let sides = |spec: &ExperimentSpec| bat.labeller(spec).unwrap().rules().sides;
+        assert_eq!(sides(&spec()), Some(Sides::Y));
+        // The same walls under a name of one's own: y no longer means "out of the start tunnel".
+        let mut own = spec();
+        own.arena = ArenaRef::Inline(ArenaSpec::parse(REFERENCE_ARENAS[0].1, "own.toml").unwrap());
+        assert_eq!(sides(&own), Some(Sides::Target));
+        // An experiment that says which rule it wants gets it.
+        if let Some(labels) = own.protocol.labels.as_mut() {
+            labels.sides = Some(Sides::Y);
+        }
+        assert_eq!(sides(&own), Some(Sides::Y));
     }
 
     #[test]

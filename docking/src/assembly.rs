@@ -13,7 +13,7 @@ use crate::DockingError;
 use brooks::battery::{run_battery_batched, BatteryConfig, BatteryReport};
 use brooks::registry::Registry;
 use brooks::{Agent, Arbiter, ArbiterInput, AssemblyError, Behavior, BoxedBehavior, Features as _, Sensor as _};
-use brooks_arbiters::{Disagreements, Fixed, Layer, Priority, RandomChoice, Shadowed, Utility};
+use brooks_arbiters::{Disagreements, Fixed, Layer, Priority, RandomChoice, Registered, Shadowed, Utility};
 use brooks_bat::{Policy, PolicySource};
 use brooks_behaviors::{Approach, Avoid};
 use brooks_sen::Sen;
@@ -257,10 +257,14 @@ impl NectarBat {
 
     /// A fresh arbiter of `choice` (one per episode runner).
     pub fn arbiter_of(&self, choice: &ArbiterChoice) -> Result<DockingArbiter, DockingError> {
-        Ok(self
-            .arbiters
-            .make(&choice.name, &choice.policy)
-            .map_err(AssemblyError::from)?)
+        Ok(self.make_arbiter(choice)?)
+    }
+
+    /// `choice`'s arbiter, named as chosen (`subsumption`, not its type's `priority`), as
+    /// traces print it and `brooks replay` rebuilds it.
+    fn make_arbiter(&self, choice: &ArbiterChoice) -> Result<DockingArbiter, AssemblyError> {
+        let arbiter = self.arbiters.make(&choice.name, &choice.policy)?;
+        Ok(Box::new(Registered::new(choice.name.clone(), arbiter)))
     }
 
     /// Check that `spec` is a docking experiment, naming the key at fault.
@@ -407,9 +411,7 @@ impl NectarBat {
             self.check_width(spec, c)?;
         }
         let counts = Disagreements::new(shadows.len());
-        let make = |c: &ArbiterChoice| -> Result<DockingArbiter, AssemblyError> {
-            Ok(self.arbiters.make(&c.name, &c.policy)?)
-        };
+        let make = |c: &ArbiterChoice| -> Result<DockingArbiter, AssemblyError> { self.make_arbiter(c) };
         let build = || -> Result<DockingArbiter, AssemblyError> {
             if shadows.is_empty() {
                 return make(choice);

@@ -31,11 +31,11 @@ use serde::{Deserialize, Serialize};
 pub enum Label {
     /// Food contact with |azimuth| ≤ the success cone (45°).
     Success,
-    /// Ended (boundary, time limit, wide contact) on the far side: last recorded y > 0.
+    /// Ended (boundary, time limit, wide contact) on the far side ([`Sides`]).
     Miss,
     /// Came close to the target, facing it, and turned away.
     Bail,
-    /// Ended on the near side: last recorded y ≤ 0.
+    /// Ended on the near side ([`Sides`]).
     WrongWay,
     /// A plant was hit while the target was outside the collision cone.
     CollisionAccidental,
@@ -86,6 +86,20 @@ pub enum Ending {
     Other,
 }
 
+/// Which side of its flight an episode that ended with no food nor collision ended on: the
+/// far side is `miss` (it got somewhere and missed), the near side `wrong_way`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sides {
+    /// The paper's rule (§5.8): the far side is a last recorded y > 0. In the box and the
+    /// donut, where every start is in the south tunnel, that is "out of the start tunnel";
+    /// in another arena it means nothing.
+    Y,
+    /// By the target: the far side is a last recorded target distance below the first (the
+    /// episode ended nearer the target than it began); without a target, the near side.
+    Target,
+}
+
 /// The thresholds of a protocol.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -107,11 +121,16 @@ pub struct LabelRules {
     /// must give its task's `capture_cone_deg`). Not below `success_cone_deg`, so that every
     /// strict success is a relaxed one.
     pub relaxed_cone_deg: f64,
+    /// How `miss` is told from `wrong_way`; unset, the labeller's owner chooses by the arena
+    /// (`brooks-bat`: [`Sides::Y`] in the paper's box and donut, [`Sides::Target`] elsewhere).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sides: Option<Sides>,
 }
 
 impl LabelRules {
     pub const MAZE: Self = Self {
         trap: false,
+        sides: None,
         success_cone_deg: 45.0,
         bail_distance_m: 0.5,
         bail_cone_deg: 10.0,
@@ -182,11 +201,23 @@ pub fn is_bail(rules: &LabelRules, track: &[TrackSample]) -> bool {
         .any(|s| s.target_distance_m < rules.bail_distance_m && s.target_azimuth_deg.abs() < rules.bail_cone_deg)
 }
 
-/// Miss or wrong-way, by the last recorded y.
+/// Miss or wrong-way, by the last recorded y (the paper's rule, [`Sides::Y`]).
 pub fn side(track: &[TrackSample]) -> Label {
-    match track.last() {
-        Some(s) if s.pose.y_m() > 0.0 => Label::Miss,
-        _ => Label::WrongWay,
+    side_by(Sides::Y, track)
+}
+
+/// Miss or wrong-way, by `sides`.
+pub fn side_by(sides: Sides, track: &[TrackSample]) -> Label {
+    let far = match (sides, track.first(), track.last()) {
+        (Sides::Y, _, Some(last)) => last.pose.y_m() > 0.0,
+        // Written so that a missing target (infinite distances) is the near side.
+        (Sides::Target, Some(first), Some(last)) => last.target_distance_m < first.target_distance_m,
+        _ => false,
+    };
+    if far {
+        Label::Miss
+    } else {
+        Label::WrongWay
     }
 }
 
@@ -205,7 +236,8 @@ pub fn is_relaxed_success(rules: &LabelRules, ending: Ending) -> bool {
 }
 
 /// The label of an episode: success; else a collision (accidental or intentional); else
-/// miss or wrong-way by the last recorded y, overridden by bail.
+/// miss or wrong-way by the rules' [`Sides`] (the paper's last recorded y when unset),
+/// overridden by bail.
 pub fn label(rules: &LabelRules, track: &[TrackSample], ending: Ending) -> Outcome {
     let success = is_success(rules, ending);
     let label = if success {
@@ -215,7 +247,7 @@ pub fn label(rules: &LabelRules, track: &[TrackSample], ending: Ending) -> Outco
     } else if is_bail(rules, track) {
         Label::Bail
     } else {
-        side(track)
+        side_by(rules.sides.unwrap_or(Sides::Y), track)
     };
     Outcome {
         label,
@@ -347,6 +379,11 @@ impl ForagingLabeller {
             track: Vec::new(),
             last: None,
         }
+    }
+
+    /// The thresholds it labels by.
+    pub fn rules(&self) -> &LabelRules {
+        &self.rules
     }
 
     fn sample(info: &EchoInfo) -> TrackSample {
@@ -510,6 +547,45 @@ mod tests {
             Label::WrongWay
         );
         assert_eq!(side(&[]), Label::WrongWay);
+    }
+
+    #[test]
+    fn by_the_target_the_far_side_is_nearer_the_target_than_the_start() {
+        let by_target = LabelRules {
+            sides: Some(Sides::Target),
+            ..LabelRules::MAZE
+        };
+        // 6 m from the target at the start: 2 m at the end is the far side, whatever y.
+        assert_eq!(
+            label(&by_target, &track(-0.2, (1.0, 3.0)), Ending::Other).label,
+            Label::Miss
+        );
+        let mut away = track(4.5, (1.0, 3.0));
+        away.last_mut().unwrap().target_distance_m = 6.5;
+        assert_eq!(label(&by_target, &away, Ending::Other).label, Label::WrongWay);
+        assert_eq!(
+            label(&LabelRules::MAZE, &away, Ending::Other).label,
+            Label::Miss,
+            "by y"
+        );
+        // No target heard of: the near side.
+        let lost = [
+            at(0.0, 0.0, f64::INFINITY, f64::NAN),
+            at(0.0, 3.0, f64::INFINITY, f64::NAN),
+        ];
+        assert_eq!(side_by(Sides::Target, &lost), Label::WrongWay);
+        assert_eq!(side_by(Sides::Target, &[]), Label::WrongWay);
+    }
+
+    #[test]
+    fn the_sides_rule_reads_from_the_labels_and_is_left_out_unset() {
+        let rules: LabelRules = toml::from_str(
+            "success_cone_deg = 45.0\nbail_distance_m = 0.5\nbail_cone_deg = 10.0\nintentional_cone_deg = 45.0\nrelaxed_cone_deg = 80.0\nsides = \"target\"",
+        )
+        .unwrap();
+        assert_eq!(rules.sides, Some(Sides::Target));
+        let json = serde_json::to_string(&LabelRules::MAZE).unwrap();
+        assert!(!json.contains("sides"), "{json}");
     }
 
     #[test]
