@@ -208,6 +208,7 @@ fn run_replay_and_view_fly_the_docking_task() {
         (label["task"].as_str(), label["arbiter"].as_str()),
         (Some("docking"), Some("subsumption"))
     );
+    assert_eq!(header["arbiter"], "subsumption", "not its type's name, `priority`");
     for episode in ["0", "2"] {
         let o = brooks(&["replay", trace.to_str().unwrap(), "--episode", episode]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -304,5 +305,14 @@ fn unknown_tasks_and_empty_batteries_are_refused_naming_the_file() {
         assert_eq!(o.status.code(), Some(1));
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(name) && err.contains(expected), "{err}");
+        // The viewer still draws the trace, and says where the arena would be why it is not.
+        let page = bad.with_extension("html");
+        let o = brooks(&["view", bad.to_str().unwrap(), "--out", page.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let data = inline_data(&std::fs::read_to_string(&page).unwrap());
+        let view = &data["episodes"]["0/0"];
+        assert!(view["arena"].is_null());
+        let why = view["arena_problem"].as_str().unwrap_or_default();
+        assert!(why.contains(name) && why.contains(expected), "{why}");
     }
 }

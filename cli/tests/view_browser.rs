@@ -407,3 +407,148 @@ fn the_page_shows_the_traces_steps_in_chromium() {
     let errors = console_errors(&browser.log());
     assert!(errors.is_empty(), "console errors on the served page: {errors:?}");
 }
+
+/// `brooks run SPEC --episodes N --seed 1 --trace FILE` (percepts too), for a page.
+fn record(dir: &Path, spec: &str, name: &str, arbiter: &str, episodes: u32) -> PathBuf {
+    let spec = format!("{}/../{spec}", env!("CARGO_MANIFEST_DIR"));
+    let path = dir.join(format!("{name}.jsonl"));
+    run_ok(
+        brooks()
+            .args(["run", &spec, "--arbiter", arbiter, "--seed", "1", "--trace-percepts"])
+            .args(["--episodes", &episodes.to_string(), "--trace"])
+            .arg(&path),
+    );
+    path
+}
+
+#[test]
+fn a_docking_page_and_a_page_of_two_experiments_in_chromium() {
+    let Some((chromium, chromedriver)) = browser() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let meadow = record(dir.path(), "docking/specs/meadow.toml", "meadow", "utility", 2);
+    let page = dir.path().join("meadow.html");
+    run_ok(brooks().arg("view").arg(&meadow).arg("--out").arg(&page));
+    let browser = Browser::start(&chromium, &chromedriver);
+    browser.open(&format!("file://{}", page.display()));
+    browser.wait_ready();
+    // The meadow drawn from the docking task: its flower among the plants, the field of view,
+    // both ears' envelopes and the spectrum, the outcome a docking label in its colour.
+    let shown = browser.eval(
+        "const legend = document.querySelector('.legend').textContent; \
+         return {legend, env: document.querySelectorAll('canvas.env').length, \
+                 fall: document.querySelectorAll('canvas.fall').length, \
+                 channels: [...document.querySelectorAll('.chan-fig figcaption')].map(f => f.textContent), \
+                 badge: document.querySelector('.badge').className, \
+                 outcome: window.brooksView.outcome(), warnings: window.brooksView.warnings};",
+    );
+    let legend = shown["legend"].as_str().unwrap();
+    for part in ["flower", "plant", "field of view", "avoid", "search", "dock"] {
+        assert!(legend.contains(part), "no {part} in the legend: {legend}");
+    }
+    assert_eq!((shown["env"].clone(), shown["fall"].clone()), (json!(1), json!(1)));
+    assert!(
+        shown["channels"][0].as_str().is_some_and(|c| c.starts_with("spectrum")),
+        "{shown}"
+    );
+    let outcome = shown["outcome"].as_str().unwrap();
+    let labels = ["docked", "collision", "wrong_side", "lost", "timeout"];
+    assert!(labels.contains(&outcome), "{outcome}");
+    let colour = if outcome == "docked" { "good" } else { "bad" };
+    assert!(shown["badge"].as_str().unwrap().contains(colour), "{shown}");
+    assert_eq!(shown["warnings"], json!([]));
+    assert_eq!(browser.eval("return window.brooksView.errors;"), json!([]));
+    browser.eval("return window.brooksView.goto(Math.floor(window.brooksView.length * 0.8));");
+    let shot = Path::new(env!("CARGO_TARGET_TMPDIR")).join("view-docking-screenshot.png");
+    browser.screenshot(&shot);
+    println!("screenshot: {}", shot.display());
+
+    // The box maze beside the donut maze: drawn, with the warning on the page.
+    let boxed = record(dir.path(), "specs/experiments/box-maze.toml", "box", "rule", 1);
+    let donut = record(dir.path(), "specs/experiments/donut-maze.toml", "donut", "rule", 1);
+    let both = dir.path().join("both.html");
+    run_ok(brooks().arg("view").args([&boxed, &donut]).arg("--out").arg(&both));
+    browser.open(&format!("file://{}", both.display()));
+    browser.wait_ready();
+    let warned = browser.eval(
+        "const w = document.querySelector('#warnings'); \
+         return {hidden: w.hidden, text: w.textContent, columns: document.querySelectorAll('section.col').length};",
+    );
+    assert_eq!(warned["hidden"], json!(false), "{warned}");
+    assert_eq!(warned["columns"], json!(2));
+    let text = warned["text"].as_str().unwrap();
+    assert!(
+        text.contains("different experiments (`box-maze` and `donut-maze`)") && text.contains("different arenas"),
+        "{text}"
+    );
+    assert_eq!(browser.eval("return window.brooksView.errors;"), json!([]));
+    let errors = console_errors(&browser.log());
+    assert!(errors.is_empty(), "console errors: {errors:?}");
+}
+
+/// A trace of `episodes` episodes of `steps` steps each, written directly (a toy world's: no
+/// run label, a two-loop arbiter alternating), percepts of 50 bins per ear.
+fn generated_trace(path: &Path, episodes: u64, steps: u64) {
+    use std::io::Write as _;
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path).unwrap());
+    let bins = vec!["0.25"; 50].join(",");
+    for k in 0..episodes {
+        writeln!(
+            out,
+            r#"{{"type":"episode","episode":{k},"seed":{},"loops":["avoid","approach"],"arbiter":"toy"}}"#,
+            1000 + k
+        )
+        .unwrap();
+        writeln!(
+            out,
+            r#"{{"type":"reset","episode":{k},"info":{{"pose":{{"x_m":0.0,"y_m":0.0,"heading_rad":0.0}}}}}}"#
+        )
+        .unwrap();
+        for t in 0..steps {
+            let (driver, last) = (t % 2, t + 1 == steps);
+            writeln!(
+                out,
+                r#"{{"type":"step","episode":{k},"step":{t},"percept":{{"left":[{bins}],"right":[{bins}]}},"cues":{{"onset_distance_m":1.5,"iid_db":0.5}},"proposals":[{{"linear_m_s":1.0,"angular_rad_s":0.5}},{{"linear_m_s":2.0,"angular_rad_s":0.0}}],"decision":{{"choice":{{"select":{driver}}},"reasons":{{}}}},"command":{{"linear_m_s":1.0,"angular_rad_s":0.0}},"reward":0.0,"terminated":{last},"truncated":false,"info":{{"pose":{{"x_m":{x},"y_m":0.0,"heading_rad":0.0}}}}}}"#,
+                x = t as f64 * 0.02
+            )
+            .unwrap();
+        }
+        writeln!(
+            out,
+            r#"{{"type":"end","episode":{k},"steps":{steps},"total_reward":0.0,"terminated":true,"truncated":false}}"#
+        )
+        .unwrap();
+    }
+}
+
+#[test]
+fn switching_episodes_of_a_1000_episode_trace_takes_under_200_ms() {
+    let Some((chromium, chromedriver)) = browser() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("many.jsonl");
+    generated_trace(&trace, 1000, 200);
+    let server = Server::start(&[&trace]);
+    let browser = Browser::start(&chromium, &chromedriver);
+    browser.open(&server.url);
+    browser.wait_ready();
+    // In the page: the time from asking for an episode to its first frame drawn.
+    let times = browser.eval(
+        "return (async () => { const ms = []; \
+           for (const k of [500, 3, 999, 250, 750, 1, 640, 120, 880, 42]) { \
+             const t0 = performance.now(); await window.brooksView.select(k); ms.push(performance.now() - t0); } \
+           return ms; })();",
+    );
+    let mut ms: Vec<f64> = times.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    ms.sort_by(f64::total_cmp);
+    let median = ms[ms.len() / 2];
+    println!(
+        "switching episode (1000-episode trace, served): median {median:.0} ms, max {:.0} ms",
+        ms[ms.len() - 1]
+    );
+    assert!(median <= 200.0, "median {median} ms: {ms:?}");
+    assert_eq!(browser.eval("return window.brooksView.episode;"), json!(42));
+    assert_eq!(browser.eval("return window.brooksView.errors;"), json!([]));
+}

@@ -75,6 +75,7 @@ mod tests {
         PageData {
             format: super::super::page::FORMAT,
             title: title.to_string(),
+            warnings: Vec::new(),
             traces: Vec::new(),
             episodes: Some(Default::default()),
             selected: 0,

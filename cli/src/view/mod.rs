@@ -8,6 +8,7 @@
 //! them. What only the task knows, the arena and the protocol's outcome labels, comes from the
 //! run label of each trace's header through the task it names ([`run_context`]).
 
+mod comparison;
 mod html;
 pub mod page;
 mod run_context;
@@ -65,6 +66,9 @@ pub struct IndexedTrace {
     name: String,
     context: HashMap<String, RunContext>,
     episodes: Vec<Located>,
+    /// The first episode's header label and loops: what a comparison checks.
+    first_label: String,
+    first_loops: Vec<String>,
 }
 
 impl IndexedTrace {
@@ -72,9 +76,17 @@ impl IndexedTrace {
         self.path.display().to_string()
     }
 
+    /// The run context of its first episode.
+    fn first_context(&self) -> Option<&RunContext> {
+        self.context.get(&self.first_label)
+    }
+
     fn index(&self) -> TraceIndex {
+        let context = self.first_context();
         TraceIndex {
             name: self.name.clone(),
+            task: context.and_then(|c| c.task.clone()),
+            outcomes: context.map(|c| c.outcomes.clone()).unwrap_or_default(),
             episodes: self.episodes.iter().map(|e| e.summary.clone()).collect(),
         }
     }
@@ -95,14 +107,7 @@ impl IndexedTrace {
         }
         let context = &self.context[label];
         let outcome = context.outcome(&path, episode, tasks)?;
-        page::episode_view(
-            &path,
-            trace,
-            episode,
-            context.experiment.clone(),
-            context.arena.clone(),
-            outcome,
-        )
+        page::episode_view(&path, trace, episode, &context.rebuilt, outcome)
     }
 
     /// Read episode `k` again from the file (the served page asks for episodes one by one).
@@ -151,6 +156,8 @@ fn index_trace(
         name,
         context: HashMap::new(),
         episodes: Vec::new(),
+        first_label: String::new(),
+        first_loops: Vec::new(),
     };
     let mut reader = TraceReader::new(BufReader::new(file), path.display().to_string());
     let mut kept = Vec::new();
@@ -171,6 +178,10 @@ fn index_trace(
                 first.header_line
             )
             .into());
+        }
+        if indexed.episodes.is_empty() {
+            indexed.first_label = episode.header.label.clone();
+            indexed.first_loops = episode.header.loops.clone();
         }
         let view = indexed.convert(trace, &episode, tasks)?;
         let inline = keep(&view)?;
@@ -266,6 +277,7 @@ pub fn build(
     let data = PageData {
         format: page::FORMAT,
         title: title_of(&traces),
+        warnings: comparison::warnings(&traces),
         traces: traces.iter().map(IndexedTrace::index).collect(),
         episodes: inline.then_some(episodes),
         selected,

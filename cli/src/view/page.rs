@@ -20,6 +20,9 @@ pub const FORMAT: &str = "brooks-view/1";
 pub struct PageData {
     pub format: &'static str,
     pub title: String,
+    /// What makes two traces' comparison doubtful (different experiments, arenas, loops,
+    /// seeds), shown above the columns.
+    pub warnings: Vec<String>,
     pub traces: Vec<TraceIndex>,
     /// Inlined episodes by `"<trace>/<episode>"`; absent when served.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -40,7 +43,18 @@ pub fn episode_key(trace: usize, episode: u64) -> String {
 #[derive(Clone, Debug, Serialize)]
 pub struct TraceIndex {
     pub name: String,
+    /// The task its run label names (or its experiment's), when the viewer could resolve it.
+    pub task: Option<String>,
+    /// The task's outcome labels and which are failures, for the colours and the filter.
+    pub outcomes: Vec<OutcomeView>,
     pub episodes: Vec<EpisodeSummary>,
+}
+
+/// An outcome label a task declares.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OutcomeView {
+    pub name: String,
+    pub failure: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -59,6 +73,16 @@ pub struct ArenaView {
     pub classes: Vec<ClassView>,
     pub objects: Vec<ObjectView>,
     pub view: Option<FieldOfView>,
+    /// The class of the target the task places (its position is the episode's `target`), and
+    /// where its opening faces.
+    pub target: Option<TargetClass>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TargetClass {
+    /// Index into [`ArenaView::classes`].
+    pub class: usize,
+    pub orientation_deg: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -66,6 +90,9 @@ pub struct ClassView {
     pub name: String,
     pub contact_radius_m: f64,
     pub oriented: bool,
+    /// What touching it does in this task (`obstacle`, `food`, `goal`): the page's default
+    /// colour for it.
+    pub role: &'static str,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -114,8 +141,24 @@ pub struct EpisodeView {
     pub events: Vec<EventAt>,
     pub target: Option<Track>,
     pub percept: Option<Ears>,
+    /// The task's other percept channels (a spectrum), one row per step.
+    pub channels: Vec<ChannelView>,
     pub end: EndView,
     pub outcome: String,
+    /// Why the arena could not be rebuilt from the run label, when it could not.
+    pub arena_problem: Option<String>,
+}
+
+/// What the run's label rebuilt for the page, through its task.
+#[derive(Clone, Debug, Default)]
+pub struct Rebuilt {
+    pub experiment: Option<String>,
+    pub arena: Option<ArenaView>,
+    /// Why the arena is missing, said where it would be drawn.
+    pub problem: Option<String>,
+    /// Where the recorded percept's channels are (the task's); none: the envelope at the top
+    /// of the percept, the reference bat's layout.
+    pub channels: Vec<brooks_tasks::PerceptChannel>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -175,6 +218,46 @@ pub struct Ears {
     pub bins: usize,
     pub left: Vec<f32>,
     pub right: Vec<f32>,
+}
+
+/// One named channel of one row per step (a spectrum's bins), row-major over the steps.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ChannelView {
+    pub name: String,
+    pub description: String,
+    pub bins: usize,
+    pub values: Vec<f32>,
+}
+
+/// Rows of `bins` values over the steps, a step without its row filled with NaN.
+#[derive(Clone, Debug, Default)]
+struct Rows {
+    bins: Option<usize>,
+    values: Vec<f32>,
+}
+
+impl Rows {
+    /// Step `t`'s row; its width must be every other step's (and at most [`MAX_BINS`]).
+    fn push(&mut self, t: usize, row: &[f64]) -> Result<(), String> {
+        let bins = *self.bins.get_or_insert(row.len());
+        if row.len() != bins || bins > MAX_BINS {
+            return Err(format!(
+                "step {t}: a percept row of {} bins where every step's has {bins} (at most {MAX_BINS})",
+                row.len()
+            ));
+        }
+        // A step without a percept before this one would shift the rows: fill it.
+        self.values.resize(t * bins, f32::NAN);
+        self.values.extend(row.iter().map(|&v| v as f32));
+        Ok(())
+    }
+
+    /// The rows of `n` steps.
+    fn finish(mut self, n: usize) -> (usize, Vec<f32>) {
+        let bins = self.bins.unwrap_or(0);
+        self.values.resize(n * bins, f32::NAN);
+        (bins, self.values)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -266,21 +349,39 @@ fn pose_of(info: &Value, path: &str, line: usize, what: &str) -> Result<PoseView
     }
 }
 
+fn numbers(v: &Value) -> Option<Vec<f64>> {
+    v.as_array()?.iter().map(number).collect()
+}
+
 fn ears(percept: &Value) -> Option<(Vec<f64>, Vec<f64>)> {
-    let ear = |k: &str| -> Option<Vec<f64>> { percept.get(k)?.as_array()?.iter().map(number).collect() };
-    Some((ear("left")?, ear("right")?))
+    Some((numbers(percept.get("left")?)?, numbers(percept.get("right")?)?))
+}
+
+/// The reference bat's layout: the envelope is the whole percept.
+fn envelope_at_top() -> Vec<brooks_tasks::PerceptChannel> {
+    vec![brooks_tasks::PerceptChannel {
+        name: "envelope".into(),
+        pointer: String::new(),
+        description: "the cochlear envelope of the left and right ear".into(),
+    }]
 }
 
 /// Convert one recorded episode of trace `trace` (read from `path`), with what the run's label
-/// rebuilt (`experiment`, `arena`) and its outcome.
+/// rebuilt and its outcome. The percept's channels are read where the task says: the first
+/// with both ears is the envelope, any other row of numbers a channel of its own.
 pub fn episode_view(
     path: &str,
     trace: usize,
     episode: &RecordedEpisode,
-    experiment: Option<String>,
-    arena: Option<ArenaView>,
+    rebuilt: &Rebuilt,
     outcome: String,
 ) -> Result<EpisodeView, TraceReadError> {
+    let (experiment, arena) = (rebuilt.experiment.clone(), rebuilt.arena.clone());
+    let layout = if rebuilt.channels.is_empty() {
+        envelope_at_top()
+    } else {
+        rebuilt.channels.clone()
+    };
     let n = episode.steps.len();
     let loops = episode.header.loops.clone();
     let start = pose_of(&episode.reset, path, episode.reset_line, "reset")?;
@@ -321,6 +422,7 @@ pub fn episode_view(
         events: Vec::new(),
         target: None,
         percept: None,
+        channels: Vec::new(),
         end: EndView {
             steps: episode.end.steps,
             total_reward: episode.end.total_reward,
@@ -329,6 +431,7 @@ pub fn episode_view(
             loop_ending: episode.end.loop_ending,
         },
         outcome,
+        arena_problem: rebuilt.problem.clone(),
         loops,
     };
     // One column per score: per loop for Q-values and utilities, per layer (top first) for
@@ -343,7 +446,9 @@ pub fn episode_view(
     let mut any_scores = false;
     let mut target = Track::default();
     let mut any_target = false;
-    let mut percept: Option<Ears> = None;
+    // The envelope's two ears, and the other channels' rows, by the layout's order.
+    let mut ear_rows: Option<(usize, Rows, Rows)> = None;
+    let mut channel_rows: Vec<Option<Rows>> = vec![None; layout.len()];
     for (t, s) in episode.steps.iter().enumerate() {
         let pose = pose_of(&s.info, path, s.line, &format!("step {t}"))?;
         view.x.push(pose.x);
@@ -409,39 +514,48 @@ pub fn episode_view(
         any_target |= tx.is_some() && ty.is_some();
         target.x.push(tx);
         target.y.push(ty);
-        if let Some((left, right)) = s.percept.as_ref().and_then(ears) {
-            let bins = percept.as_ref().map_or(left.len(), |e| e.bins);
-            if left.len() != bins || right.len() != bins || bins > MAX_BINS {
-                return Err(TraceReadError {
-                    path: path.to_string(),
-                    line: s.line,
-                    reason: format!(
-                        "step {t}: a percept of {} and {} bins where every step's has {bins} (at most {MAX_BINS})",
-                        left.len(),
-                        right.len()
-                    ),
-                });
+        let Some(percept) = s.percept.as_ref() else { continue };
+        let bad_row = |reason: String| TraceReadError {
+            path: path.to_string(),
+            line: s.line,
+            reason,
+        };
+        for (c, channel) in layout.iter().enumerate() {
+            let Some(value) = percept.pointer(&channel.pointer) else {
+                continue;
+            };
+            let is_envelope = ear_rows.as_ref().is_none_or(|(e, _, _)| *e == c);
+            match ears(value) {
+                Some((left, right)) if is_envelope => {
+                    let (_, l, r) = ear_rows.get_or_insert_with(|| (c, Rows::default(), Rows::default()));
+                    l.push(t, &left).map_err(bad_row)?;
+                    r.push(t, &right).map_err(bad_row)?;
+                }
+                _ => {
+                    if let Some(row) = numbers(value) {
+                        channel_rows[c]
+                            .get_or_insert_with(Rows::default)
+                            .push(t, &row)
+                            .map_err(bad_row)?;
+                    }
+                }
             }
-            let ears = percept.get_or_insert_with(|| Ears {
-                bins,
-                left: Vec::new(),
-                right: Vec::new(),
-            });
-            let row = |values: &[f64]| values.iter().map(|&v| v as f32).collect::<Vec<_>>();
-            let (l, r) = (row(&left), row(&right));
-            // A step without a percept before this one would shift the rows: fill it.
-            let before = t * ears.bins;
-            if ears.left.len() < before {
-                ears.left.resize(before, f32::NAN);
-                ears.right.resize(before, f32::NAN);
-            }
-            ears.left.extend(l);
-            ears.right.extend(r);
         }
     }
-    if let Some(ears) = &mut percept {
-        ears.left.resize(n * ears.bins, f32::NAN);
-        ears.right.resize(n * ears.bins, f32::NAN);
+    if let Some((_, left, right)) = ear_rows {
+        let ((bins, left), (_, right)) = (left.finish(n), right.finish(n));
+        view.percept = Some(Ears { bins, left, right });
+    }
+    for (channel, rows) in layout.iter().zip(channel_rows) {
+        if let Some(rows) = rows {
+            let (bins, values) = rows.finish(n);
+            view.channels.push(ChannelView {
+                name: channel.name.clone(),
+                description: channel.description.clone(),
+                bins,
+                values,
+            });
+        }
     }
     view.lifecycle
         .extend(episode.end.lifecycle.iter().map(|&event| LifecycleAt {
@@ -450,7 +564,6 @@ pub fn episode_view(
         }));
     view.scores = any_scores.then_some(scores);
     view.target = any_target.then_some(target);
-    view.percept = percept;
     Ok(view)
 }
 
@@ -498,6 +611,7 @@ mod tests {
                 name: "plant".into(),
                 contact_radius_m: 0.1,
                 oriented: false,
+                role: "obstacle",
             }],
             objects: vec![
                 ObjectView {
@@ -517,21 +631,19 @@ mod tests {
                 range_m: 2.5,
                 half_angle_deg: 45.0,
             }),
+            target: None,
         }
     }
 
     fn view() -> EpisodeView {
         let text = three_loop_trace();
         let episode = TraceReader::new(text.as_bytes(), "t.jsonl").next().unwrap().unwrap();
-        episode_view(
-            "t.jsonl",
-            1,
-            &episode,
-            Some("demo".into()),
-            Some(arena()),
-            plain_outcome(&episode),
-        )
-        .unwrap()
+        let rebuilt = Rebuilt {
+            experiment: Some("demo".into()),
+            arena: Some(arena()),
+            ..Rebuilt::default()
+        };
+        episode_view("t.jsonl", 1, &episode, &rebuilt, plain_outcome(&episode)).unwrap()
     }
 
     #[test]
@@ -613,8 +725,10 @@ mod tests {
             "events",
             "target",
             "percept",
+            "channels",
             "end",
             "outcome",
+            "arena_problem",
         ] {
             assert!(json.get(key).is_some(), "missing {key}");
         }
@@ -649,7 +763,7 @@ mod tests {
                 r#"{"type":"end","episode":0,"steps":1,"total_reward":0.0,"terminated":false,"truncated":true}"#,
             );
             let episode = TraceReader::new(text.as_bytes(), "t.jsonl").next().unwrap().unwrap();
-            let v = episode_view("t.jsonl", 0, &episode, None, None, plain_outcome(&episode)).unwrap();
+            let v = episode_view("t.jsonl", 0, &episode, &Rebuilt::default(), plain_outcome(&episode)).unwrap();
             assert_eq!(v.proposals.len(), loops);
             assert_eq!(v.scores.as_ref().map(Vec::len), Some(loops));
             assert_eq!(v.driver, [loops as i64 - 1]);
@@ -668,7 +782,7 @@ mod tests {
     fn a_step_without_a_pose_is_an_error_at_its_line() {
         let text = three_loop_trace().replacen(r#""info":{"pose":{"x_m":1.125"#, r#""info":{"where":{"x_m":1.125"#, 1);
         let episode = TraceReader::new(text.as_bytes(), "t.jsonl").next().unwrap().unwrap();
-        let err = episode_view("t.jsonl", 0, &episode, None, None, String::new()).unwrap_err();
+        let err = episode_view("t.jsonl", 0, &episode, &Rebuilt::default(), String::new()).unwrap_err();
         assert_eq!(err.line, 4);
         assert!(err.reason.contains("info.pose"), "{err}");
     }
@@ -677,9 +791,48 @@ mod tests {
     fn percepts_of_another_width_are_an_error_at_their_line() {
         let text = three_loop_trace().replace(r#""left":[0.5,0.6],"right":[0.7,0.8]"#, r#""left":[0.5],"right":[0.7]"#);
         let episode = TraceReader::new(text.as_bytes(), "t.jsonl").next().unwrap().unwrap();
-        let err = episode_view("t.jsonl", 0, &episode, None, None, String::new()).unwrap_err();
+        let err = episode_view("t.jsonl", 0, &episode, &Rebuilt::default(), String::new()).unwrap_err();
         assert_eq!(err.line, 5);
         assert!(err.reason.contains("every step's has 2"), "{err}");
+    }
+
+    #[test]
+    fn a_tasks_channels_are_read_where_it_says_the_envelope_and_a_spectrum() {
+        // Docking's layout: the envelope nested, a spectrum beside it.
+        let text = three_loop_trace()
+            .replace(
+                r#""percept":{"left":[0.1,0.2],"right":[0.3,0.4]}"#,
+                r#""percept":{"envelope":{"left":[0.1,0.2],"right":[0.3,0.4]},"spectrum":{"onset_sample":3,"power":[1.0,2.0,4.0]}}"#,
+            )
+            .replace(
+                r#""percept":{"left":[0.5,0.6],"right":[0.7,0.8]}"#,
+                r#""percept":{"envelope":{"left":[0.5,0.6],"right":[0.7,0.8]},"spectrum":{"onset_sample":null,"power":[0.0,0.0,0.5]}}"#,
+            );
+        let episode = TraceReader::new(text.as_bytes(), "t.jsonl").next().unwrap().unwrap();
+        let channel = |name: &str, pointer: &str| brooks_tasks::PerceptChannel {
+            name: name.into(),
+            pointer: pointer.into(),
+            description: format!("the {name}"),
+        };
+        let rebuilt = Rebuilt {
+            channels: vec![channel("envelope", "/envelope"), channel("spectrum", "/spectrum/power")],
+            ..Rebuilt::default()
+        };
+        let v = episode_view("t.jsonl", 0, &episode, &rebuilt, String::new()).unwrap();
+        let ears = v.percept.as_ref().unwrap();
+        assert_eq!((ears.bins, &ears.left[..2]), (2, &[0.1f32, 0.2][..]));
+        assert_eq!(v.channels.len(), 1);
+        let spectrum = &v.channels[0];
+        assert_eq!((spectrum.name.as_str(), spectrum.bins), ("spectrum", 3));
+        assert_eq!(&spectrum.values[..3], [1.0, 2.0, 4.0]);
+        assert!(
+            spectrum.values[3..6].iter().all(|x| x.is_nan()),
+            "step 1 has no percept"
+        );
+        assert_eq!(&spectrum.values[6..], [0.0, 0.0, 0.5]);
+        // Read as the reference bat's (the envelope at the top), the same trace has no ears.
+        let v = episode_view("t.jsonl", 0, &episode, &Rebuilt::default(), String::new()).unwrap();
+        assert!(v.percept.is_none() && v.channels.is_empty());
     }
 
     #[test]
@@ -698,7 +851,7 @@ mod tests {
                 r#""scores":[0.0,1.0],"kind":"layer_activity""#,
             );
         let episode = TraceReader::new(text.as_bytes(), "t.jsonl").next().unwrap().unwrap();
-        let v = episode_view("t.jsonl", 0, &episode, None, None, String::new()).unwrap();
+        let v = episode_view("t.jsonl", 0, &episode, &Rebuilt::default(), String::new()).unwrap();
         assert_eq!(v.score_kind, ScoreKind::LayerActivity);
         assert_eq!(
             v.scores.unwrap(),

@@ -5,16 +5,22 @@
 //! A trace without such a label (a toy world's, a user's own runner's) is still viewed: without
 //! an arena, and with the plain outcome (terminated, truncated, the loop ending).
 
-use super::page::{plain_outcome, ArenaView, ClassView, FieldOfView, ObjectView};
+use super::page::{plain_outcome, ArenaView, ClassView, FieldOfView, ObjectView, OutcomeView, Rebuilt, TargetClass};
 use brooks::battery::Verdict;
 use brooks::trace::read::{RecordedEpisode, TraceReadError};
 use brooks_tasks::{RunLabel, Task, TaskRegistry};
 use brooks_worlds::experiment::ExperimentSpec;
+use brooks_worlds::task::ContactRole;
 
 #[derive(Clone, Debug, Default)]
 pub struct RunContext {
-    pub experiment: Option<String>,
-    pub arena: Option<ArenaView>,
+    /// The experiment's name, its arena (or why not) and the task's percept channels.
+    pub rebuilt: Rebuilt,
+    /// The run label, when the header holds one brooks writes.
+    pub run: Option<RunLabel>,
+    /// The task, and its outcome labels with which are failures.
+    pub task: Option<String>,
+    pub outcomes: Vec<OutcomeView>,
     /// The task and the experiment whose labeller labels the episodes.
     labelled_by: Option<(String, ExperimentSpec)>,
 }
@@ -27,24 +33,48 @@ impl RunContext {
             return Self::default();
         };
         let mut context = Self {
-            experiment: Some(run.experiment.clone()),
+            rebuilt: Rebuilt {
+                experiment: Some(run.experiment.clone()),
+                ..Rebuilt::default()
+            },
             ..Self::default()
         };
-        let built = (|| -> Result<(ArenaView, String, ExperimentSpec), Box<dyn std::error::Error>> {
+        let mut task_of = None;
+        let built = (|| -> Result<(ArenaView, ExperimentSpec), Box<dyn std::error::Error>> {
             let spec = run.experiment_spec(&format!("{} (from {path})", run.experiment))?;
             let task = tasks.of_label(&run, &spec, path)?;
-            Ok((arena_of(task, &spec)?, task.name().to_string(), spec))
+            task_of = Some(task);
+            Ok((arena_of(task, &spec)?, spec))
         })();
-        match built {
-            Ok((arena, task, spec)) => {
-                context.arena = Some(arena);
-                context.labelled_by = Some((task, spec));
-            }
-            Err(e) => tracing::warn!(
-                "{path}: the run of experiment `{}` cannot be rebuilt ({e}); showing it without its arena and labels",
-                run.experiment
-            ),
+        if let Some(task) = task_of {
+            context.task = Some(task.name().to_string());
+            context.outcomes = task
+                .outcomes()
+                .into_iter()
+                .map(|o| OutcomeView {
+                    name: o.name,
+                    failure: o.failure,
+                })
+                .collect();
+            context.rebuilt.channels = task.percept_channels();
         }
+        match built {
+            Ok((arena, spec)) => {
+                context.rebuilt.arena = Some(arena);
+                context.labelled_by = context.task.clone().map(|task| (task, spec));
+            }
+            Err(e) => {
+                tracing::warn!(
+                    "{path}: the run of experiment `{}` cannot be rebuilt ({e}); showing it without its arena and labels",
+                    run.experiment
+                );
+                context.rebuilt.problem = Some(format!(
+                    "The run of experiment `{}` cannot be rebuilt, so its arena and labels are not shown: {e}",
+                    run.experiment
+                ));
+            }
+        }
+        context.run = Some(run);
         context
     }
 
@@ -82,13 +112,25 @@ impl RunContext {
 fn arena_of(task: &dyn Task, spec: &ExperimentSpec) -> Result<ArenaView, Box<dyn std::error::Error>> {
     let world = task.world(spec)?;
     let classes = task.classes()?;
+    // The target's class plays the target's role; the others the task's contact roles.
+    let target = world.task.target.as_ref();
+    let role = |i: usize| match target
+        .filter(|t| t.class.index() == i)
+        .map(|t| &t.role)
+        .or(world.task.roles.get(i))
+    {
+        Some(ContactRole::Food) => "food",
+        Some(ContactRole::Goal) => "goal",
+        _ => "obstacle",
+    };
     Ok(ArenaView {
         classes: classes
             .iter()
-            .map(|(_, c)| ClassView {
+            .map(|(id, c)| ClassView {
                 name: c.name.clone(),
                 contact_radius_m: c.contact_radius_m,
                 oriented: c.is_oriented(),
+                role: role(id.index()),
             })
             .collect(),
         objects: world
@@ -105,6 +147,10 @@ fn arena_of(task: &dyn Task, spec: &ExperimentSpec) -> Result<ArenaView, Box<dyn
         view: Some(FieldOfView {
             range_m: spec.synthesis.view.range_m,
             half_angle_deg: spec.synthesis.view.half_angle_deg,
+        }),
+        target: world.task.target.as_ref().map(|t| TargetClass {
+            class: t.class.index(),
+            orientation_deg: t.orientation_deg,
         }),
     })
 }

@@ -12,7 +12,7 @@
   "use strict";
 
   // ---- test hook, installed first so that errors while loading are recorded ---------------
-  const hook = { ready: false, firstFrameMs: null, errors: [] };
+  const hook = { ready: false, firstFrameMs: null, errors: [], warnings: [] };
   window.brooksView = hook;
   window.addEventListener("error", (e) => {
     hook.errors.push(String(e.message || (e.error && e.error.message) || "error"));
@@ -49,8 +49,23 @@
   const finite = (v) => typeof v === "number" && Number.isFinite(v);
   const clamp = (v, lo, hi) => Math.max(lo, Math.min(hi, v));
   const at = (arr, t) => (arr && t >= 0 && t < arr.length ? arr[t] : null);
-  const loopColor = (i) => (i == null || i < 0 ? FUSED_COLOR : LOOP_COLORS[i % LOOP_COLORS.length]);
+  // Loops are coloured by name, the same name the same colour in every column: two traces
+  // of different loop sets (or orders) are compared loop by loop, not position by position.
+  const loopSlots = new Map();
+  const loopSlot = (name) => {
+    if (!loopSlots.has(name)) loopSlots.set(name, loopSlots.size);
+    return loopSlots.get(name);
+  };
+  const loopColor = (v, i) =>
+    (i == null || i < 0 ? FUSED_COLOR : LOOP_COLORS[loopSlot(loopName(v, i)) % LOOP_COLORS.length]);
   const classColor = (i) => CLASS_COLORS[Math.abs(i | 0) % CLASS_COLORS.length];
+  // A class's default colour by its role in the task: what may be touched (food, a goal) in
+  // the target's gold, obstacles in the palette by class.
+  const GOAL_COLOR = "#d4a000";
+  const classColorOf = (arena, i) => {
+    const c = arena && arena.classes && arena.classes[i];
+    return c && (c.role === "food" || c.role === "goal") ? GOAL_COLOR : classColor(i);
+  };
   const eventStyle = (kind) => EVENT_STYLE[kind] || OTHER_EVENT;
   const swatch = (color, cls) => `<i class="${cls || "sw"}" style="--c:${color}"></i>`;
 
@@ -239,9 +254,11 @@
   function firstDifference(a, b) {
     const n = Math.min(a.n, b.n);
     const ca = a.v.command || {}, cb = b.v.command || {};
+    // Drivers by name: the same loop may sit at another index in the other trace.
+    const name = (v, d) => (d == null ? null : d < 0 ? "fused" : loopName(v, d));
     for (let t = 0; t < n; t++) {
       const da = at(a.v.driver, t), db = at(b.v.driver, t);
-      if (da !== db) return t;
+      if (name(a.v, da) !== name(b.v, db)) return t;
       if (da === -1 && (at(ca.linear, t) !== at(cb.linear, t) || at(ca.angular, t) !== at(cb.angular, t))) return t;
     }
     return null;
@@ -261,6 +278,7 @@
     problem(state.warning);
     state.episode = k;
     state.views = views;
+    for (const r of views) if (r.p) (r.p.v.loops || []).forEach(loopSlot);
     state.step = 0;
     state.maxLen = Math.max(0, ...views.map((r) => (r.p ? r.p.n : 0)));
     const [a, b] = views;
@@ -349,23 +367,32 @@
     const v = r.p && r.p.v;
     const meta = v ? [v.arbiter, v.experiment, `episode ${v.episode}`, `seed ${v.seed}`, `${r.p.n} steps`]
       .filter((x) => x != null).map(esc).join(" · ") : "";
-    const badge = v ? `<span class="badge ${outcomeClass(v.outcome)}">${esc(v.outcome)}</span>` : "";
+    const badge = v ? `<span class="badge ${outcomeClass(v.outcome, ti)}">${esc(v.outcome)}</span>` : "";
     root.innerHTML = `<header class="col-head"><h2>${esc(tr.name)}</h2>${badge}<div class="meta">${meta}</div></header>`;
     if (!r.p) {
       root.insertAdjacentHTML("beforeend", `<p class="note missing">${r.missing}</p>`);
       return { root, p: null };
     }
+    const chans = (v.channels || []).map((ch, i) =>
+      `<figure class="chan-fig"><figcaption>${esc(ch.name)} · ${esc(ch.description)} · steps 0…now, newest at the bottom · dark = loud</figcaption>` +
+      `<canvas class="chan" data-i="${i}"></canvas></figure>`).join("");
     const ears = v.percept
       ? `<div class="ears"><figure class="env-fig"><figcaption>envelopes at this step · ${swatch(EAR_COLORS[0], "ln")}left ${swatch(EAR_COLORS[1], "ln")}right</figcaption><canvas class="env"></canvas></figure>` +
-        `<figure class="fall-fig"><figcaption>waterfall · steps 0…now, newest at the bottom · dark = loud</figcaption><canvas class="fall"></canvas></figure></div>`
-      : `<p class="note">${NO_PERCEPT}</p>`;
-    root.insertAdjacentHTML("beforeend", `<div class="col-body"><div class="vis"><div class="arena-box"><canvas class="arena"></canvas></div>` +
+        `<figure class="fall-fig"><figcaption>waterfall · steps 0…now, newest at the bottom · dark = loud</figcaption><canvas class="fall"></canvas></figure>${chans}</div>`
+      : chans ? `<div class="ears">${chans}</div>` : `<p class="note">${NO_PERCEPT}</p>`;
+    // Said where the arena would be: why the run could not be rebuilt.
+    const why = !v.arena && v.arena_problem ? `<p class="note arena-problem">${esc(v.arena_problem)}</p>` : "";
+    root.insertAdjacentHTML("beforeend", `<div class="col-body"><div class="vis"><div class="arena-box">${why}<canvas class="arena"></canvas></div>` +
       `${legendHtml(r.p)}${ears}</div><div class="panel"></div></div>`);
     const q = (s) => root.querySelector(s);
     return { root, p: r.p, arenaBox: q(".arena-box"), arenaCanvas: q(".arena"), envCanvas: q(".env"), fallCanvas: q(".fall"), panel: q(".panel") };
   }
 
-  function outcomeClass(o) {
+  // The task's own word on which labels are failures; else a guess by the label's words.
+  function outcomeClass(o, ti) {
+    const tr = state.page && state.page.traces[ti || 0];
+    const declared = tr && (tr.outcomes || []).find((d) => d.name === o);
+    if (declared) return declared.failure ? "bad" : "good";
     const s = String(o);
     if (/success|succeeded/.test(s)) return "good";
     if (/collision|fail|boundary/.test(s)) return "bad";
@@ -375,14 +402,17 @@
   function legendHtml(p) {
     const v = p.v;
     const row = (label, items) => `<div><b>${label}</b><p>${items.join("")}</p></div>`;
-    const loops = (v.loops || []).map((name, i) => `<span>${swatch(loopColor(i), "ln")}${esc(name)}</span>`);
+    const loops = (v.loops || []).map((name, i) => `<span>${swatch(loopColor(v, i), "ln")}${esc(name)}</span>`);
     if (p.hasFused) loops.push(`<span>${swatch(FUSED_COLOR, "ln")}fused</span>`);
     const rows = [row("loops", loops)];
     if (v.arena) {
       // Only the classes that stand in this arena (a catalog may register many more).
       const present = new Set((v.arena.objects || []).map((o) => o.class));
+      const target = v.arena.target ? v.arena.target.class : null;
+      if (target != null) present.add(target);
       const cls = (v.arena.classes || [])
-        .map((c, i) => (present.has(i) ? `<span>${swatch(classColor(i), "dot")}${esc(c.name)}</span>` : ""))
+        .map((c, i) => (present.has(i)
+          ? `<span>${swatch(classColorOf(v.arena, i), "dot")}${esc(c.name)}${i === target ? " (target)" : ""}</span>` : ""))
         .filter(Boolean);
       rows.push(row("objects", cls));
     }
@@ -420,6 +450,7 @@
     col.arena.layer.width = col.arenaCanvas.width;
     col.arena.layer.height = col.arenaCanvas.height;
     drawStatic(col);
+    layoutChannels(col);
     if (!p.v.percept) return;
     col.env = fitCanvas(col.envCanvas, Math.max(120, Math.floor(col.envCanvas.parentNode.clientWidth)), 150);
     col.fall = fitCanvas(col.fallCanvas, Math.max(120, Math.floor(col.fallCanvas.parentNode.clientWidth)), 200);
@@ -490,7 +521,7 @@
       if (!finite(o.x) || !finite(o.y)) continue;
       const cls = arena.classes[o.class] || {};
       const r = Math.max(2, (finite(cls.contact_radius_m) ? cls.contact_radius_m : 0) * tf.s);
-      const color = classColor(o.class), px = tf.x(o.x), py = tf.y(o.y);
+      const color = classColorOf(arena, o.class), px = tf.x(o.x), py = tf.y(o.y);
       g.beginPath();
       g.arc(px, py, r, 0, 2 * Math.PI);
       fill(g, rgba(color, 0.35));
@@ -519,7 +550,12 @@
     drawContacts(g, tf, v, t);
     if (v.target && t >= 0) {
       const x = at(v.target.x, t), y = at(v.target.y, t);
-      if (finite(x) && finite(y)) drawStar(g, tf.x(x), tf.y(y), 8);
+      if (finite(x) && finite(y)) {
+        // The target as an object of its class (its contact disc, its opening), and a star.
+        const tc = v.arena && v.arena.target;
+        if (tc) drawObjects(g, tf, { classes: v.arena.classes, objects: [{ x, y, class: tc.class, orientation_deg: tc.orientation_deg }] });
+        drawStar(g, tf.x(x), tf.y(y), 8);
+      }
     }
     if (seen) drawBody(g, tf, pose);
   }
@@ -531,7 +567,7 @@
     g.lineJoin = "round";
     let px = v.start ? v.start.x : null, py = v.start ? v.start.y : null, cur = null;
     for (let i = 0; i <= t; i++) {
-      const x = at(v.x, i), y = at(v.y, i), color = loopColor(at(v.driver, i));
+      const x = at(v.x, i), y = at(v.y, i), color = loopColor(v, at(v.driver, i));
       if (color !== cur) {
         if (cur) g.stroke();
         g.beginPath();
@@ -738,6 +774,62 @@
     });
   }
 
+  // ---- the task's other channels (a spectrum): a waterfall each ---------------------------
+  function layoutChannels(col) {
+    const n = col.p.n;
+    col.chans = (col.p.v.channels || []).map((ch, i) => {
+      const canvas = col.root.querySelector(`canvas.chan[data-i="${i}"]`);
+      const c = fitCanvas(canvas, Math.max(120, Math.floor(canvas.parentNode.clientWidth)), 160);
+      const bins = Math.max(1, ch.bins | 0);
+      const k = Math.max(1, Math.ceil(n / Math.max(1, (c.H - FALL_T - FALL_B) * c.dpr)));
+      const rows = Math.max(1, Math.ceil(n / k));
+      let max = 0;
+      for (const x of ch.values || []) if (finite(x) && x > max) max = x;
+      max = max || 1;
+      const img = document.createElement("canvas");
+      img.width = bins;
+      img.height = rows;
+      const ig = img.getContext("2d"), im = ig.createImageData(bins, rows);
+      for (let r = 0; r < rows; r++) poolRow(ch.values, bins, r * k, Math.min(n, (r + 1) * k), max, im.data, r * bins * 4);
+      ig.putImageData(im, 0, 0);
+      const tmp = document.createElement("canvas");
+      tmp.width = bins;
+      tmp.height = 1;
+      const tg = tmp.getContext("2d");
+      return { c, ch, k, rows, bins, max, img, tmp, tg, row: tg.createImageData(bins, 1) };
+    });
+  }
+
+  function drawChannels(col, t) {
+    for (const f of col.chans || []) {
+      const c = f.c, g = c.g, ph = c.H - FALL_T - FALL_B, rowH = ph / f.rows, y = FALL_T;
+      clear(c);
+      g.imageSmoothingEnabled = false;
+      g.font = "10px system-ui, sans-serif";
+      g.fillStyle = "#f1f3f5";
+      g.fillRect(0, y, c.W, ph);
+      g.fillStyle = "#5f6b7a";
+      g.textAlign = "right";
+      g.fillText(`bins 0…${f.bins - 1} →`, c.W, y - 5);
+      g.textAlign = "left";
+      if (t < 0) continue;
+      const full = Math.floor((t + 1) / f.k);
+      if (full > 0) g.drawImage(f.img, 0, 0, f.bins, full, 0, y, c.W, full * rowH);
+      let drawn = full;
+      if (full * f.k <= t) {
+        poolRow(f.ch.values, f.bins, full * f.k, t + 1, f.max, f.row.data, 0);
+        f.tg.putImageData(f.row, 0, 0);
+        g.drawImage(f.tmp, 0, y + full * rowH, c.W, rowH);
+        drawn += 1;
+      }
+      const ny = Math.min(y + ph, y + drawn * rowH) + 0.5; // the newest row's lower edge
+      g.beginPath();
+      g.moveTo(0, ny);
+      g.lineTo(c.W, ny);
+      stroke(g, "#374151", 1);
+    }
+  }
+
   // ---- the step panel ---------------------------------------------------------------------
   function renderPanel(col, t) {
     const p = col.p, v = p.v;
@@ -748,8 +840,8 @@
     const d = at(v.driver, t);
     const held = state.step > t ? ` <span class="muted">(ended; timeline at ${state.step})</span>` : "";
     col.panel.innerHTML =
-      `<div class="step-head"><span class="stepno">step ${t} / ${p.n}</span>${held}` +
-      `<span class="driver">${swatch(loopColor(d))}<b style="color:${loopColor(d)}">${esc(loopName(v, d))}</b> drives</span></div>` +
+      `<div class="step-head"><span class="stepno">step ${t} / ${Math.max(0, p.n - 1)}</span>${held}` +
+      `<span class="driver">${swatch(loopColor(v, d))}<b style="color:${loopColor(v, d)}">${esc(loopName(v, d))}</b> drives</span></div>` +
       endBlock(p, t) + loopsTable(v, t, d) + factsList(p, t) + cuesTable(v, t);
   }
 
@@ -758,7 +850,7 @@
     if (t < p.n - 1) return `<div class="end pending">the episode ends after step ${p.n - 1}</div>`;
     const how = [e.terminated && "terminated", e.truncated && "truncated"].filter(Boolean).join(" · ") || "ended";
     const le = e.loop_ending ? ` · loop ${esc(loopName(v, e.loop_ending.loop))} ${esc(e.loop_ending.kind)}` : "";
-    return `<div class="end done ${outcomeClass(v.outcome)}"><span class="outcome-big">${esc(v.outcome)}</span>` +
+    return `<div class="end done ${outcomeClass(v.outcome, v.trace)}"><span class="outcome-big">${esc(v.outcome)}</span>` +
       `<span>${how}${le} · total reward ${fmt(e.total_reward)}</span></div>`;
   }
 
@@ -776,7 +868,7 @@
     const rows = (v.loops || []).map((name, i) => {
       const pr = props[i] || {};
       const sc = scores ? `<td class="num${i === best ? " best" : ""}">${fmt(at(scores[i], t))}${i === best ? " ★" : ""}</td>` : "";
-      return `<tr class="${i === d ? "drv" : ""}"><td>${swatch(loopColor(i))}${esc(name)}</td>` +
+      return `<tr class="${i === d ? "drv" : ""}"><td>${swatch(loopColor(v, i))}${esc(name)}</td>` +
         `<td class="num">${fmt(at(pr.linear, t))}</td><td class="num">${fmt(at(pr.angular, t))}</td>${sc}</tr>`;
     });
     rows.push(`<tr class="cmd${d === -1 ? " drv" : ""}"><td>${swatch(FUSED_COLOR)}executed</td>` +
@@ -791,7 +883,7 @@
     const ri = at(rules.index, t);
     const rule = ri != null && ri >= 0 && rules.names && rules.names[ri] != null ? rules.names[ri] : "—";
     const life = (p.life.get(t) || [])
-      .map((e) => `${swatch(loopColor(e.loop))}loop ${esc(loopName(v, e.loop))} ${esc(e.kind)}`).join("<br>") || "—";
+      .map((e) => `${swatch(loopColor(v, e.loop))}loop ${esc(loopName(v, e.loop))} ${esc(e.kind)}`).join("<br>") || "—";
     const world = (p.events.get(t) || []).map((e) => eventText(v, e)).join("<br>") || "—";
     const layers = v.score_kind === "layer_activity" && Array.isArray(v.scores)
       ? `<dt>layers</dt><dd>${v.scores.map((arr) => (at(arr, t) ? "■" : "□")).join(" ")} ` +
@@ -832,6 +924,7 @@
         drawEnvelope(col, t);
         drawFall(col, t);
       }
+      drawChannels(col, t);
       renderPanel(col, t);
     }
     $("#slider").value = String(state.step);
@@ -858,7 +951,7 @@
       };
       for (let x = 0; x <= inner; x++) {
         const t = Math.round((x / inner) * (N - 1));
-        const color = t < r.p.n && x < inner ? loopColor(at(r.p.v.driver, t)) : null;
+        const color = t < r.p.n && x < inner ? loopColor(r.p.v, at(r.p.v.driver, t)) : null;
         if (color !== run) { flush(x); run = color; x0 = x; }
       }
       flush(inner);
@@ -1008,6 +1101,10 @@
     page.traces = page.traces || [];
     if (page.format !== FORMAT) state.warning = `This page reads ${FORMAT}; the data says ${page.format}.`;
     problem(state.warning);
+    const warnings = $("#warnings");
+    warnings.innerHTML = (page.warnings || []).map((w) => `<p>⚠ ${esc(w)}</p>`).join("");
+    warnings.hidden = !(page.warnings || []).length;
+    hook.warnings = (page.warnings || []).slice();
     if (page.title) {
       document.title = page.title;
       $("#title").textContent = page.title;
