@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 /// The bytes of `models/sen-default.safetensors`, trained with the faithful schedule
-/// (`specs/experiments/foraging-train.toml`, seed 1; README, "The default policy").
+/// (`specs/experiments/foraging-train.toml`, seed 1; docs/training.md, "The default policy").
 pub const DEFAULT_POLICY_BYTES: &[u8] = include_bytes!("../../models/sen-default.safetensors");
 
 /// How traces and results name the embedded default.

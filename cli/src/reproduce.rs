@@ -215,7 +215,7 @@ fn write_results(
         partial.policy_hash.as_deref().unwrap_or("no hash"),
         partial.bank
     );
-    let _ = writeln!(md, "Rates in percent. `strict` counts as the test script does (success = food contact within 45°). `as reported` counts as, by our reading, the paper's notebook does: its result files were amended by hand, setting to success a list of \"unregistered successes\" (26 of the box maze's 1000 episodes, 48 of the donut's), which we read as the episodes the environment had rewarded (a food contact within its capture cone: 80° in the training env, 45° in the Monte Carlo one) but the script had not counted; `relaxed_success` is that count (README, \"How success is counted\"). `paper` is the paper's figure (the `[paper]` table of each experiment's spec), and `Δ` is as reported − paper.\n");
+    let _ = writeln!(md, "Rates in percent. `strict` counts as the test script does (success = food contact within 45°). `as reported` counts as, by our reading, the paper's notebook does: its result files were amended by hand, setting to success a list of \"unregistered successes\" (26 of the box maze's 1000 episodes, 48 of the donut's), which we read as the episodes the environment had rewarded (a food contact within its capture cone: 80° in the training env, 45° in the Monte Carlo one) but the script had not counted; `relaxed_success` is that count (docs/outcomes.md). `paper` is the paper's figure (the `[paper]` table of each experiment's spec), and `Δ` is as reported − paper.\n");
     let mut box_maze: Option<BatteryResults> = None;
     for run in &partial.batteries {
         let r = &run.report;
