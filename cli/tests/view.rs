@@ -181,6 +181,20 @@ fn the_served_page_fetches_its_index_and_each_episode() {
 }
 
 #[test]
+fn serving_on_a_busy_port_fails_before_reading_the_trace() {
+    let taken = std::net::TcpListener::bind(("127.0.0.1", 0)).unwrap();
+    let port = taken.local_addr().unwrap().port().to_string();
+    // No such file: had the trace been read first, that would be the error.
+    let o = brooks()
+        .args(["view", "--serve", "--port", &port, "no-such-trace.jsonl"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(&format!("cannot listen on 127.0.0.1:{port}")), "{err}");
+}
+
+#[test]
 fn traces_are_unchanged_by_the_percept_flag_but_for_the_percepts() {
     let dir = tempfile::tempdir().unwrap();
     let plain = std::fs::read_to_string(trace(dir.path(), "rule", 1, false)).unwrap();

@@ -5,7 +5,7 @@
 //! its percept's channels, its default policy, its training environment. The reference bat
 //! (`brooks-bat`, task `foraging`) and nectar docking (`brooks-docking`, task `docking`)
 //! implement [`Task`]; so does a user's crate. Every tool — `brooks run`, `compare`, `train`,
-//! `replay`, `view`, the Python envs — resolves an experiment's task through a
+//! `replay`, `view` — resolves an experiment's task through a
 //! [`TaskRegistry`] and never guesses it from a cue or labeller name.
 //!
 //! | module | holds |

@@ -159,10 +159,18 @@ fn index_trace(
         first_label: String::new(),
         first_loops: Vec::new(),
     };
+    // Progress on stderr by bytes read (drawn only on a terminal): a large trace takes a while.
+    let bytes = file.metadata().map_or(0, |m| m.len());
+    let progress = indicatif::ProgressBar::new(bytes).with_style(
+        indicatif::ProgressStyle::with_template("indexing {prefix} [{bar:30}] {bytes}/{total_bytes} · {elapsed}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    progress.set_prefix(indexed.name.clone());
     let mut reader = TraceReader::new(BufReader::new(file), path.display().to_string());
     let mut kept = Vec::new();
     loop {
         let (line, offset) = reader.position();
+        progress.set_position(offset);
         let Some(episode) = reader.next_episode()? else { break };
         // Pages, picker and server find an episode by its number: it must be one.
         if let Some(first) = indexed
@@ -201,6 +209,7 @@ fn index_trace(
             kept.push(view);
         }
     }
+    progress.finish_and_clear();
     if indexed.episodes.is_empty() {
         return Err(format!("{}: no episodes in this trace", path.display()).into());
     }
@@ -286,10 +295,12 @@ pub fn build(
 }
 
 pub fn run(args: &ViewArgs, tasks: &TaskRegistry) -> Result<(), Box<dyn Error>> {
-    let (data, traces) = build(&args.traces, args.episode, !args.serve, tasks)?;
     if args.serve {
-        return serve::serve(data, traces, args.port, tasks);
+        let server = serve::listen(args.port)?;
+        let (data, traces) = build(&args.traces, args.episode, false, tasks)?;
+        return serve::serve(server, data, traces, tasks);
     }
+    let (data, _) = build(&args.traces, args.episode, true, tasks)?;
     let out = args
         .out
         .clone()

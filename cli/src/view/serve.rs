@@ -8,13 +8,18 @@ use brooks_tasks::TaskRegistry;
 use std::error::Error;
 use tiny_http::{Header, Response, Server};
 
+/// Listen on 127.0.0.1:`port` (0: a free one) before any trace is read, so that a busy port
+/// fails at once rather than after indexing a large file.
+pub fn listen(port: u16) -> Result<Server, Box<dyn Error>> {
+    Ok(Server::http(("127.0.0.1", port)).map_err(|e| format!("cannot listen on 127.0.0.1:{port}: {e}"))?)
+}
+
 pub fn serve(
+    server: Server,
     data: PageData,
     mut traces: Vec<IndexedTrace>,
-    port: u16,
     tasks: &TaskRegistry,
 ) -> Result<(), Box<dyn Error>> {
-    let server = Server::http(("127.0.0.1", port)).map_err(|e| format!("cannot listen on 127.0.0.1:{port}: {e}"))?;
     let address = server.server_addr().to_ip().ok_or("the server has no IP address")?;
     let page = html::served(&data.title);
     let index = serde_json::to_string(&data)?;
