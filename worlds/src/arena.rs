@@ -42,6 +42,12 @@ pub struct ArenaSpec {
     /// table has no other key).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub file: Option<String>,
+    /// The arena this one adds to: a registered name (`"box"`) or a `.toml` file relative to
+    /// this arena's folder. Its objects come first, then this one's; this one's food regions,
+    /// when it gives any, replace the base's (a variant that moves the food); its name and
+    /// description, when given, replace the base's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub extends: Option<String>,
     #[serde(default)]
     pub name: String,
     #[serde(default)]
@@ -355,7 +361,7 @@ impl Validate for ArenaSpec {
         v.require("file", self.file.is_none(), || {
             "only an experiment's `arena` may name a file; an arena file lists its objects".into()
         });
-        v.require("objects", !self.objects.is_empty(), || {
+        v.require("objects", !self.objects.is_empty() || self.extends.is_some(), || {
             "an arena needs at least one object".into()
         });
         for (i, group) in self.objects.iter().enumerate() {
@@ -677,6 +683,77 @@ impl<'de> Deserialize<'de> for ArenaRef {
     }
 }
 
+/// How deep `extends` may go: far beyond any real variant, and a cycle ends here.
+const MAX_EXTENDS: usize = 8;
+
+/// `spec` with the arena it extends (and what that extends) merged in. `dir` is `spec`'s
+/// folder, `origin` and `key` where it was written, for errors.
+fn extended(
+    mut spec: ArenaSpec,
+    dir: Option<&Path>,
+    registry: &ArenaRegistry,
+    origin: &str,
+    key: &str,
+    depth: usize,
+) -> Result<ArenaSpec, SpecError> {
+    let Some(base_name) = spec.extends.take() else {
+        return Ok(spec);
+    };
+    let fault = |reason: String| SpecError::Invalid {
+        file: origin.to_string(),
+        problems: vec![Problem {
+            key: if key.is_empty() {
+                "extends".into()
+            } else {
+                format!("{key}.extends")
+            },
+            reason,
+        }],
+    };
+    if depth >= MAX_EXTENDS {
+        return Err(fault(format!(
+            "arenas extend each other more than {MAX_EXTENDS} deep (a cycle?)"
+        )));
+    }
+    let (base, base_dir, base_origin) = if base_name.ends_with(".toml") {
+        let path = dir.map_or_else(|| PathBuf::from(&base_name), |d| d.join(&base_name));
+        let base: ArenaSpec = brooks::spec::load(&path)?;
+        let parent = path.parent().map(Path::to_path_buf);
+        (base, parent, path.display().to_string())
+    } else {
+        let base = registry.get(&base_name).cloned().ok_or_else(|| {
+            fault(format!(
+                "unknown arena `{base_name}`; registered: {} (or name a `.toml` file)",
+                registry.names().collect::<Vec<_>>().join(", ")
+            ))
+        })?;
+        (base, None, format!("arena `{base_name}`"))
+    };
+    let mut base = extended(base, base_dir.as_deref(), registry, &base_origin, "", depth + 1)?;
+    // The base's coordinate files are read from the base's folder, not this one's.
+    if let Some(base_dir) = &base_dir {
+        for group in &mut base.objects {
+            if let ObjectGroup::File { path, .. } = group {
+                // Absolute: the extending arena's folder is joined to it later.
+                let joined = base_dir.join(&*path);
+                *path = std::path::absolute(&joined).unwrap_or(joined).display().to_string();
+            }
+        }
+    }
+    base.objects.append(&mut spec.objects);
+    if !spec.food_regions.is_empty() {
+        base.food_regions = spec.food_regions;
+    }
+    if !spec.name.is_empty() {
+        base.name = spec.name;
+    }
+    if !spec.description.is_empty() {
+        base.description = spec.description;
+    }
+    base.duplicates |= spec.duplicates;
+    Ok(base)
+}
+
 /// Named arenas (the reference box and donut, registered by `brooks-bat`; a user's own).
 #[derive(Clone, Debug, Default)]
 pub struct ArenaRegistry {
@@ -705,9 +782,20 @@ impl ArenaRegistry {
 }
 
 impl ArenaRef {
-    /// The arena as written, where it was written (for its files and its errors), from
-    /// `registry` or `dir` (the experiment's folder).
+    /// The arena as written, with what it extends merged in, where it was written (for its
+    /// files and its errors), from `registry` or `dir` (the experiment's folder).
     pub fn spec(
+        &self,
+        registry: &ArenaRegistry,
+        dir: Option<&Path>,
+        origin: &str,
+    ) -> Result<(ArenaSpec, Option<PathBuf>, String, String), SpecError> {
+        let (spec, base, where_, key) = self.written(registry, dir, origin)?;
+        let spec = extended(spec, base.as_deref(), registry, &where_, &key, 0)?;
+        Ok((spec, base, where_, key))
+    }
+
+    fn written(
         &self,
         registry: &ArenaRegistry,
         dir: Option<&Path>,
@@ -926,6 +1014,72 @@ at = [2.0, 0.0]
             let (x, y) = arena.draw_food_candidate(&mut rng).unwrap();
             assert!((0.0..1.0).contains(&x) && (0.0..1.0).contains(&y));
         }
+    }
+
+    #[test]
+    fn an_arena_extends_a_registered_one_or_a_file_and_adds_objects() {
+        #[derive(Deserialize)]
+        struct Holder {
+            arena: ArenaRef,
+        }
+        let mut registry = ArenaRegistry::default();
+        let room = "name = \"room\"\n[[objects]]\nkind = \"line\"\nclass = \"plant\"\nfrom = [0.0, 0.0]\nto = [4.0, 0.0]\ncount = 5\n\
+                    [[food_regions]]\nkind = \"rectangle\"\nx_m = [0.0, 1.0]\ny_m = [1.0, 2.0]\nweight = 1\n";
+        registry
+            .register("room", ArenaSpec::parse(room, "room.toml").unwrap())
+            .unwrap();
+        // A variant: the room, one plant more, the food elsewhere.
+        let variant: Holder = toml::from_str(
+            "[arena]\nextends = \"room\"\n[[arena.objects]]\nkind = \"point\"\nclass = \"plant\"\nat = [2.0, 3.0]\n\
+             [[arena.food_regions]]\nkind = \"rectangle\"\nx_m = [3.0, 4.0]\ny_m = [1.0, 2.0]\nweight = 1\n",
+        )
+        .unwrap();
+        let arena = variant.arena.build(&registry, &classes(), None, "v.toml").unwrap();
+        assert_eq!(arena.name, "room");
+        assert_eq!(arena.objects.len(), 6);
+        assert_eq!((arena.objects[5].position.x, arena.objects[5].position.y), (2.0, 3.0));
+        assert_eq!(arena.food_regions.len(), 1);
+        assert!(matches!(
+            arena.food_regions[0],
+            FoodRegion::Rectangle { x_m: [3.0, 4.0], .. }
+        ));
+
+        // A file in another folder, whose coordinate file is read from its own folder.
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("base")).unwrap();
+        std::fs::write(dir.path().join("base/posts.csv"), "x_m,y_m\n1.0,1.0\n-1.0,1.0\n").unwrap();
+        std::fs::write(
+            dir.path().join("base/posts.toml"),
+            "extends = \"room\"\n[[objects]]\nkind = \"file\"\npath = \"posts.csv\"\nclass = \"pole\"\n",
+        )
+        .unwrap();
+        let on_file: Holder = toml::from_str("[arena]\nname = \"posts\"\nextends = \"base/posts.toml\"\n").unwrap();
+        let arena = on_file
+            .arena
+            .build(&registry, &classes(), Some(dir.path()), "e.toml")
+            .unwrap();
+        assert_eq!((arena.name.as_str(), arena.objects.len()), ("posts", 7));
+
+        // What it extends must exist, and extending must end.
+        let unknown: Holder = toml::from_str("[arena]\nextends = \"hall\"\n").unwrap();
+        let e = unknown
+            .arena
+            .build(&registry, &classes(), None, "u.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("arena.extends") && e.contains("unknown arena `hall`; registered: room"),
+            "{e}"
+        );
+        std::fs::write(dir.path().join("a.toml"), "extends = \"b.toml\"\n").unwrap();
+        std::fs::write(dir.path().join("b.toml"), "extends = \"a.toml\"\n").unwrap();
+        let cycle: Holder = toml::from_str("arena = { file = \"a.toml\" }").unwrap();
+        let e = cycle
+            .arena
+            .build(&registry, &classes(), Some(dir.path()), "c.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("extends") && e.contains("cycle"), "{e}");
     }
 
     #[test]
