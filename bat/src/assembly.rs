@@ -20,7 +20,7 @@ use brooks_worlds::arena::{ArenaRef, ArenaRegistry, ArenaSpec};
 use brooks_worlds::classes::{reference, ClassRegistry};
 use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_bank::EchoBank;
-use brooks_worlds::echo_vr::EchoVr;
+use brooks_worlds::echo_vr::{EchoVr, HookFactory};
 use brooks_worlds::experiment::{Catalog, ExperimentSpec, World};
 use brooks_worlds::outcome::{ForagingLabeller, LabelRules, Sides};
 use std::sync::Arc;
@@ -101,6 +101,9 @@ pub struct Bat {
     pub loops: LoopRegistry,
     pub cues: CueRegistry,
     pub arbiters: ArbiterRegistry,
+    /// What changes in the world while the bat flies (a moving prey), for every world this
+    /// bat builds: batteries, training environments, replays. None for the reference bat.
+    pub world_hook: Option<HookFactory>,
 }
 
 impl Bat {
@@ -132,6 +135,7 @@ impl Bat {
             loops,
             cues,
             arbiters: arbiters(),
+            world_hook: None,
         })
     }
 
@@ -192,7 +196,11 @@ impl Bat {
     pub fn echo_vr(&self, spec: &ExperimentSpec, world: &World, bank: Arc<EchoBank>) -> EchoVr {
         let mut spec = spec.clone();
         spec.synthesis.samples = spec.synthesis.samples.min(Cochlea::default().samples_read());
-        EchoVr::new(&spec, world, bank)
+        let world = EchoVr::new(&spec, world, bank);
+        match &self.world_hook {
+            Some(make) => world.with_hook(make()),
+            None => world,
+        }
     }
 
     /// The SEN's training environment for an experiment.

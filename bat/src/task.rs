@@ -47,9 +47,9 @@ fn policy_source(policy: Option<&str>) -> Option<PolicySource> {
 }
 
 /// A request's run label with what this task resolved: its name, the arbiter and the policy.
-fn run_label(label: &RunLabel, choice: &ArbiterChoice) -> String {
+fn run_label(task: &str, label: &RunLabel, choice: &ArbiterChoice) -> String {
     RunLabel {
-        task: Some(TASK.to_string()),
+        task: Some(task.to_string()),
         arbiter: choice.name().to_string(),
         policy: choice.policy().map(|p| p.source.to_string()),
         policy_hash: choice.policy().map(|p| p.hash.clone()),
@@ -58,24 +58,57 @@ fn run_label(label: &RunLabel, choice: &ArbiterChoice) -> String {
     .to_label()
 }
 
+/// What assembles a foraging task's bat.
+type MakeBat = Box<dyn Fn() -> Result<Bat, BatError> + Send + Sync>;
+
 /// The reference bat of Nguyen & Vanderelst (SSCI 2022): foraging in EchoVR with the avoid and
-/// approach loops. Its parts are assembled on first use.
-#[derive(Default)]
+/// approach loops; or, through [`ForagingTask::of_bat`], a foraging task of one's own on a bat
+/// of one's own. Its parts are assembled on first use.
 pub struct ForagingTask {
+    name: String,
+    description: String,
+    make: MakeBat,
     bat: OnceLock<Result<Bat, String>>,
 }
 
+impl Default for ForagingTask {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl ForagingTask {
+    /// The reference bat's task, `foraging`.
     pub fn new() -> Self {
-        Self::default()
+        Self::of_bat(
+            TASK,
+            "the reference bat (Nguyen & Vanderelst, SSCI 2022): forage in EchoVR with avoid and approach",
+            Bat::reference,
+        )
+    }
+
+    /// A foraging task called `name`: the reference protocol, labels and training, flown by the
+    /// bat `make` assembles (its own classes, loops, arbiters, and a world hook, say a prey
+    /// that moves). Every tool serves it as it serves `foraging`.
+    pub fn of_bat(
+        name: &str,
+        description: &str,
+        make: impl Fn() -> Result<Bat, BatError> + Send + Sync + 'static,
+    ) -> Self {
+        Self {
+            name: name.to_string(),
+            description: description.to_string(),
+            make: Box::new(make),
+            bat: OnceLock::new(),
+        }
     }
 
     /// The bat's parts, assembled once.
     pub fn bat(&self) -> Result<&Bat, TaskError> {
         self.bat
-            .get_or_init(|| Bat::reference().map_err(|e| e.to_string()))
+            .get_or_init(|| (self.make)().map_err(|e| e.to_string()))
             .as_ref()
-            .map_err(|e| TaskError::Invalid(format!("the reference bat cannot be assembled: {e}")))
+            .map_err(|e| TaskError::Invalid(format!("the bat of task `{}` cannot be assembled: {e}", self.name)))
     }
 
     /// The arbiter of `request` for `spec` (its `agent.arbiter` when the request names none).
@@ -123,11 +156,11 @@ fn foraging_rates(spec: &ExperimentSpec, report: &crate::battery::ForagingReport
 
 impl Task for ForagingTask {
     fn name(&self) -> &str {
-        TASK
+        &self.name
     }
 
     fn description(&self) -> &str {
-        "the reference bat (Nguyen & Vanderelst, SSCI 2022): forage in EchoVR with avoid and approach"
+        &self.description
     }
 
     fn outcomes(&self) -> Vec<OutcomeLabel> {
@@ -191,7 +224,8 @@ impl Task for ForagingTask {
                 origin: spec.origin.clone(),
                 key: "agent.cues".into(),
                 reason: format!(
-                    "task `{TASK}` has no cue extractor `{}` (its cues: {}); does the experiment name its task with `{}`?",
+                    "task `{}` has no cue extractor `{}` (its cues: {}); does the experiment name its task with `{}`?",
+                    self.name,
                     spec.agent.cues,
                     bat.cues.names().collect::<Vec<_>>().join(", "),
                     brooks_tasks::TASK_KEY
@@ -220,7 +254,7 @@ impl Task for ForagingTask {
         config.trace = request.trace;
         config.trace_percepts = request.trace_percepts && request.trace != TraceMode::None;
         if let Some(label) = &request.label {
-            config.label = run_label(label, &choice);
+            config.label = run_label(&self.name, label, &choice);
         }
         let (report, counts) = bat.battery_shadowed(spec, bank, &choice, &shadows, &config)?;
         Ok(TaskReport {

@@ -19,7 +19,7 @@ use brooks_behaviors::{Approach, Avoid};
 use brooks_sen::Sen;
 use brooks_worlds::classes::ClassRegistry;
 use brooks_worlds::echo_bank::EchoBank;
-use brooks_worlds::echo_vr::EchoVr;
+use brooks_worlds::echo_vr::{EchoVr, HookFactory};
 use brooks_worlds::experiment::{Catalog, ExperimentSpec, World};
 use std::sync::Arc;
 
@@ -183,6 +183,9 @@ pub struct NectarBat {
     pub catalog: Catalog,
     pub loops: LoopRegistry,
     pub arbiters: ArbiterRegistry,
+    /// What changes in the meadow while the bat flies (a flower that sways), for every world
+    /// it builds; none by default.
+    pub world_hook: Option<HookFactory>,
     templates: Arc<FlowerTemplates>,
 }
 
@@ -224,6 +227,7 @@ impl NectarBat {
             catalog,
             loops,
             arbiters: arbiters(),
+            world_hook: None,
             templates: Arc::new(templates),
         })
     }
@@ -371,7 +375,11 @@ impl NectarBat {
     pub fn echo_vr(&self, spec: &ExperimentSpec, world: &World, bank: Arc<EchoBank>) -> EchoVr {
         let mut spec = spec.clone();
         spec.synthesis.samples = spec.synthesis.samples.min(DockingEar::default().samples_read());
-        EchoVr::new(&spec, world, bank)
+        let world = EchoVr::new(&spec, world, bank);
+        match &self.world_hook {
+            Some(make) => world.with_hook(make()),
+            None => world,
+        }
     }
 
     /// A battery config for `spec`, as the foraging bat's.

@@ -7,6 +7,12 @@
 //! the reward and, on a capture, move the food to the next area; then test termination
 //! (§5.7: a collision, more captures than `max_level`, a test boundary, or more steps since
 //! the last capture than the time limit, which truncates).
+//!
+//! A world that changes while the agent flies (a moth on a random walk, a flower that opens)
+//! is a [`WorldHook`]: called at reset and before each step's move, with the world to edit
+//! (move the target, replace the arena) and a random stream of its own, `child("world-hook")`
+//! of the episode seed, so that the world's other streams, and the runs of every world
+//! without a hook, are what they were.
 
 use crate::arena::Arena;
 use crate::classes::ClassRegistry;
@@ -120,6 +126,25 @@ struct Streams {
     food: Rng,
 }
 
+/// What changes in the world while the agent flies, from a task's crate: it edits the world
+/// through [`EchoVr`]'s own methods ([`EchoVr::move_target`], [`EchoVr::set_arena`]) between
+/// steps. One hook per world (a battery's workers each build theirs from a [`HookFactory`]),
+/// so it may keep the state of its episode; `reset` starts that afresh.
+pub trait WorldHook: Send {
+    /// At reset, after the target is placed and before the first echo.
+    fn reset(&mut self, world: &mut EchoVr, rng: &mut Rng) -> Result<(), EnvError> {
+        let _ = (world, rng);
+        Ok(())
+    }
+
+    /// Before step `step` (0 for the episode's first) moves the body: the echo of that step
+    /// hears the world as the hook left it.
+    fn before_step(&mut self, world: &mut EchoVr, step: u64, rng: &mut Rng) -> Result<(), EnvError>;
+}
+
+/// Builds a fresh [`WorldHook`] for each world a task makes (batteries, training, replays).
+pub type HookFactory = Arc<dyn Fn() -> Box<dyn WorldHook> + Send + Sync>;
+
 pub struct EchoVr {
     arena: Arena,
     task: Task,
@@ -138,6 +163,10 @@ pub struct EchoVr {
     reference: BinauralWaveform,
     streams: Streams,
     state: State,
+    /// Steps flown since the reset.
+    steps: u64,
+    /// The world hook and its random stream, when the task has one.
+    hook: Option<(Box<dyn WorldHook>, Rng)>,
 }
 
 fn world_error(e: BankError) -> EnvError {
@@ -176,11 +205,58 @@ impl EchoVr {
                 food: SeedTree::new(0).rng(),
             },
             state: State::Fresh,
+            steps: 0,
+            hook: None,
         }
+    }
+
+    /// This world with `hook`, called at every reset and before every step.
+    pub fn with_hook(mut self, hook: Box<dyn WorldHook>) -> Self {
+        self.hook = Some((hook, SeedTree::new(0).child("world-hook").rng()));
+        self
+    }
+
+    /// Run the hook (if any) on this world: it is taken out while it edits the world.
+    fn run_hook(
+        &mut self,
+        call: impl FnOnce(&mut dyn WorldHook, &mut Self, &mut Rng) -> Result<(), EnvError>,
+    ) -> Result<(), EnvError> {
+        let Some((mut hook, mut rng)) = self.hook.take() else {
+            return Ok(());
+        };
+        let result = call(hook.as_mut(), self, &mut rng);
+        self.hook = Some((hook, rng));
+        result
     }
 
     pub fn pose(&self) -> Pose {
         self.pose
+    }
+
+    /// Seconds per step.
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// Where the placed target is, when the task places one.
+    pub fn target_position(&self) -> Option<Point2<f64>> {
+        self.target_index().map(|i| self.objects[i].position)
+    }
+
+    /// Move the placed target (a prey that flies): from this step on its echo comes from
+    /// there, and the step's info, ground truth and oracle see it there. Refused without a
+    /// placed target or at a position that is not finite.
+    pub fn move_target(&mut self, x_m: f64, y_m: f64) -> Result<(), EnvError> {
+        if !(x_m.is_finite() && y_m.is_finite()) {
+            return Err(EnvError::World(
+                format!("the target cannot move to ({x_m}, {y_m})").into(),
+            ));
+        }
+        let i = self
+            .target_index()
+            .ok_or_else(|| EnvError::World("this world places no target to move".into()))?;
+        self.objects[i].position = Point2::new(x_m, y_m);
+        Ok(())
     }
 
     /// Change the task (target, food areas, levels, limits, rewards) and the start for later
@@ -198,8 +274,9 @@ impl EchoVr {
     }
     /// Replace the arena (its objects and food regions), at once: a world whose objects
     /// appear, vanish or move during a run (a flower opening, a moving obstacle) calls this
-    /// between steps, and a crate adds objects by editing a clone of [`EchoVr::arena`]. The
-    /// placed target stays where it is, still the last object. An object of a class the echo
+    /// between steps (a [`WorldHook`] does), and a crate adds objects by editing a clone of
+    /// [`EchoVr::arena`]. The placed target stays where it is, still the last object
+    /// ([`EchoVr::move_target`] moves it). An object of a class the echo
     /// bank does not know, or a malformed food region, is refused and nothing changes.
     pub fn set_arena(&mut self, arena: Arena) -> Result<(), EnvError> {
         let known = self.classes.len();
@@ -331,7 +408,12 @@ impl Environment for EchoVr {
         };
         self.level = 0;
         self.steps_since_capture = 0;
+        self.steps = 0;
         self.place_target()?;
+        if let Some((_, rng)) = self.hook.as_mut() {
+            *rng = tree.child("world-hook").rng();
+        }
+        self.run_hook(|hook, world, rng| hook.reset(world, rng))?;
         self.synth
             .artificial_background(&mut tree.child("background").rng(), &mut self.reference)
             .map_err(world_error)?;
@@ -359,6 +441,10 @@ impl Environment for EchoVr {
         if !action.is_finite() {
             return Err(EnvError::InvalidAction(format!("{action:?}")));
         }
+        // 0. The world moves on (a task's hook).
+        let step = self.steps;
+        self.run_hook(|hook, world, rng| hook.before_step(world, step, rng))?;
+        self.steps += 1;
         // 1–2. Move.
         let before = self.pose;
         self.pose = self.body.apply(self.pose, *action, self.dt_s);
