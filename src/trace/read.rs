@@ -64,6 +64,73 @@ impl RecordedStep {
     }
 }
 
+/// A `step` line as written, its percept read as `P`: JSON for a reader that keeps percepts,
+/// skipped unread ([`serde::de::IgnoredAny`]) for one that does not (the bulk of a trace
+/// recorded with percepts).
+#[derive(Deserialize)]
+struct StepLine<P> {
+    episode: u64,
+    step: u64,
+    #[serde(default)]
+    percept: Option<P>,
+    cues: Value,
+    proposals: Vec<MotorCommand>,
+    decision: Decision,
+    command: MotorCommand,
+    #[serde(default)]
+    lifecycle: Vec<LifecycleEvent>,
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+    info: Value,
+}
+
+impl<P> StepLine<P> {
+    fn recorded(self, percept: Option<Value>, line: usize) -> RecordedStep {
+        RecordedStep {
+            episode: self.episode,
+            step: self.step,
+            percept,
+            cues: self.cues,
+            proposals: self.proposals,
+            decision: self.decision,
+            command: self.command,
+            lifecycle: self.lifecycle,
+            reward: self.reward,
+            terminated: self.terminated,
+            truncated: self.truncated,
+            info: self.info,
+            line,
+        }
+    }
+}
+
+/// Only the `type` of a line, read first so that a step line is parsed once, straight into
+/// its fields.
+#[derive(Deserialize)]
+struct LineType<'a> {
+    #[serde(rename = "type", borrow)]
+    kind: Option<std::borrow::Cow<'a, str>>,
+}
+
+/// A line read: a step, or any other line of the trace. Steps are nearly every line, so the
+/// step is held inline rather than boxed (a box would be one more allocation per line).
+#[allow(clippy::large_enum_variant)]
+enum Line {
+    Step(RecordedStep),
+    Other(TraceLine),
+}
+
+/// A serde error of one line without its " at line 1 column N" (serde counts the line as line
+/// 1; the reader gives the file's line).
+fn without_position(e: &serde_json::Error) -> String {
+    let message = e.to_string();
+    message
+        .rsplit_once(" at line ")
+        .map_or(message.as_str(), |(m, _)| m)
+        .to_string()
+}
+
 /// One episode, from its `episode` line to its `end` line.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RecordedEpisode {
@@ -160,6 +227,8 @@ pub struct TraceReader<R> {
     offset: u64,
     buffer: String,
     done: bool,
+    /// Read the steps' percepts (else they are skipped, unread, and `None`).
+    percepts: bool,
 }
 
 impl<R: BufRead> TraceReader<R> {
@@ -177,7 +246,15 @@ impl<R: BufRead> TraceReader<R> {
             offset,
             buffer: String::new(),
             done: false,
+            percepts: true,
         }
+    }
+
+    /// A reader that skips every step's percept unread (its steps' `percept` is `None`): an
+    /// index of a trace recorded with percepts reads a fraction of it.
+    pub fn skip_percepts(mut self) -> Self {
+        self.percepts = false;
+        self
     }
 
     /// Where the next line starts: (lines read so far, bytes read so far).
@@ -193,8 +270,9 @@ impl<R: BufRead> TraceReader<R> {
         }
     }
 
-    /// The next non-blank line, parsed; `None` at the end of the input.
-    fn next_line(&mut self) -> Result<Option<(usize, TraceLine, Value)>, TraceReadError> {
+    /// The next non-blank line, parsed; `None` at the end of the input. A step line is read
+    /// once, into its fields; any other line (a few per episode) through JSON.
+    fn next_line(&mut self) -> Result<Option<(usize, Line)>, TraceReadError> {
         loop {
             self.buffer.clear();
             let read = self
@@ -210,21 +288,34 @@ impl<R: BufRead> TraceReader<R> {
             if text.is_empty() {
                 continue;
             }
-            let value: Value = serde_json::from_str(text).map_err(|e| {
-                // serde counts this one line as line 1: give the column only.
-                let message = e.to_string();
-                let message = message.rsplit_once(" at line ").map_or(message.as_str(), |(m, _)| m);
-                self.error(
-                    self.line,
-                    format!(
-                        "not a JSON line ({message}, column {}); is the file cut off?",
-                        e.column()
-                    ),
+            let not_json = |e: serde_json::Error| {
+                format!(
+                    "not a JSON line ({}, column {}); is the file cut off?",
+                    without_position(&e),
+                    e.column()
                 )
-            })?;
+            };
+            let kind = serde_json::from_str::<LineType<'_>>(text);
+            if matches!(&kind, Ok(LineType { kind: Some(k) }) if k == "step") {
+                let step = if self.percepts {
+                    serde_json::from_str::<StepLine<Value>>(text).map(|mut s| {
+                        let percept = s.percept.take();
+                        s.recorded(percept, self.line)
+                    })
+                } else {
+                    serde_json::from_str::<StepLine<serde::de::IgnoredAny>>(text).map(|s| s.recorded(None, self.line))
+                };
+                return match step {
+                    Ok(step) => Ok(Some((self.line, Line::Step(step)))),
+                    // Syntax errors as for any line; a field amiss as the step's.
+                    Err(e) if e.is_syntax() || e.is_eof() => Err(self.error(self.line, not_json(e))),
+                    Err(e) => Err(self.error(self.line, format!("step line: {}", without_position(&e)))),
+                };
+            }
+            let value: Value = serde_json::from_str(text).map_err(|e| self.error(self.line, not_json(e)))?;
             let parsed =
                 TraceLine::deserialize(&value).map_err(|e| self.error(self.line, describe_line_error(&value, e)))?;
-            return Ok(Some((self.line, parsed, value)));
+            return Ok(Some((self.line, Line::Other(parsed))));
         }
     }
 
@@ -240,11 +331,11 @@ impl<R: BufRead> TraceReader<R> {
     }
 
     fn read_episode(&mut self) -> Result<Option<RecordedEpisode>, TraceReadError> {
-        let Some((header_line, first, _)) = self.next_line()? else {
+        let Some((header_line, first)) = self.next_line()? else {
             self.done = true;
             return Ok(None);
         };
-        let TraceLine::Episode(header) = first else {
+        let Line::Other(TraceLine::Episode(header)) = first else {
             return Err(self.error(header_line, "expected an `episode` line to start an episode"));
         };
         let ep = header.episode;
@@ -255,11 +346,11 @@ impl<R: BufRead> TraceReader<R> {
             )
         };
         let (reset_line, reset) = match self.next_line()? {
-            Some((line, TraceLine::Reset { episode, info }, _)) if episode == ep => (line, info),
-            Some((line, TraceLine::Reset { episode, .. }, _)) => {
+            Some((line, Line::Other(TraceLine::Reset { episode, info }))) if episode == ep => (line, info),
+            Some((line, Line::Other(TraceLine::Reset { episode, .. }))) => {
                 return Err(self.error(line, format!("reset of episode {episode} inside episode {ep}")))
             }
-            Some((line, _, _)) => {
+            Some((line, _)) => {
                 return Err(self.error(
                     line,
                     format!(
@@ -272,14 +363,11 @@ impl<R: BufRead> TraceReader<R> {
         };
         let mut steps = Vec::new();
         loop {
-            let Some((line, parsed, value)) = self.next_line()? else {
+            let Some((line, parsed)) = self.next_line()? else {
                 return Err(cut_off(self));
             };
             match parsed {
-                TraceLine::Step(_) => {
-                    let mut step =
-                        RecordedStep::deserialize(&value).map_err(|e| self.error(line, format!("step line: {e}")))?;
-                    step.line = line;
+                Line::Step(step) => {
                     if step.episode != ep {
                         return Err(self.error(line, format!("a step of episode {} inside episode {ep}", step.episode)));
                     }
@@ -298,7 +386,9 @@ impl<R: BufRead> TraceReader<R> {
                     }
                     steps.push(step);
                 }
-                TraceLine::End(end) => {
+                // Every `step` line is read as a step: this is no trace this reader wrote.
+                Line::Other(TraceLine::Step(_)) => return Err(self.error(line, "a step line that is not one")),
+                Line::Other(TraceLine::End(end)) => {
                     if end.episode != ep {
                         return Err(self.error(line, format!("the end of episode {} inside episode {ep}", end.episode)));
                     }
@@ -318,7 +408,7 @@ impl<R: BufRead> TraceReader<R> {
                         end_line: line,
                     }));
                 }
-                TraceLine::Episode(h) => {
+                Line::Other(TraceLine::Episode(h)) => {
                     return Err(self.error(
                         line,
                         format!(
@@ -327,7 +417,9 @@ impl<R: BufRead> TraceReader<R> {
                         ),
                     ))
                 }
-                TraceLine::Reset { .. } => return Err(self.error(line, format!("a second `reset` in episode {ep}"))),
+                Line::Other(TraceLine::Reset { .. }) => {
+                    return Err(self.error(line, format!("a second `reset` in episode {ep}")))
+                }
             }
         }
     }

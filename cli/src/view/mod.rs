@@ -91,8 +91,24 @@ impl IndexedTrace {
         }
     }
 
+    /// The run context of `episode`'s header label, built once per distinct label.
+    fn context_of(&mut self, episode: &RecordedEpisode, tasks: &TaskRegistry) -> &RunContext {
+        let label = &episode.header.label;
+        if !self.context.contains_key(label) {
+            let context = RunContext::of_label(label, &self.display(), tasks);
+            self.context.insert(label.clone(), context);
+        }
+        &self.context[label]
+    }
+
+    /// The outcome of a recorded episode of this trace, as its task labels it.
+    fn outcome(&mut self, episode: &RecordedEpisode, tasks: &TaskRegistry) -> Result<String, TraceReadError> {
+        let path = self.display();
+        self.context_of(episode, tasks).outcome(&path, episode, tasks)
+    }
+
     /// Convert a recorded episode of this trace (number `trace` on the page), with the run
-    /// context of its header's label (built once per distinct label).
+    /// context of its header's label.
     fn convert(
         &mut self,
         trace: usize,
@@ -100,12 +116,7 @@ impl IndexedTrace {
         tasks: &TaskRegistry,
     ) -> Result<EpisodeView, TraceReadError> {
         let path = self.display();
-        let label = &episode.header.label;
-        if !self.context.contains_key(label) {
-            self.context
-                .insert(label.clone(), RunContext::of_label(label, &path, tasks));
-        }
-        let context = &self.context[label];
+        let context = self.context_of(episode, tasks);
         let outcome = context.outcome(&path, episode, tasks)?;
         page::episode_view(&path, trace, episode, &context.rebuilt, outcome)
     }
@@ -139,13 +150,17 @@ impl IndexedTrace {
     }
 }
 
-/// Read a trace file through, checking every line, and index its episodes; `keep(view)` is
-/// offered each converted episode and says whether to keep it inline.
+/// What [`index_trace`] offers each converted episode: whether to keep it inline.
+type Keep<'a> = dyn FnMut(&EpisodeView) -> Result<bool, serde_json::Error> + 'a;
+
+/// Read a trace file through, checking every line, and index its episodes. With `keep`, each
+/// episode is converted and offered to it, to be kept inline or not; without, only its
+/// summary is made (its outcome labelled), its percepts skipped unread.
 fn index_trace(
     path: &Path,
     trace: usize,
     tasks: &TaskRegistry,
-    mut keep: impl FnMut(&EpisodeView) -> Result<bool, serde_json::Error>,
+    mut keep: Option<&mut Keep<'_>>,
 ) -> Result<(IndexedTrace, Vec<EpisodeView>), Box<dyn Error>> {
     let file = File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let name = path
@@ -167,6 +182,9 @@ fn index_trace(
     );
     progress.set_prefix(indexed.name.clone());
     let mut reader = TraceReader::new(BufReader::new(file), path.display().to_string());
+    if keep.is_none() {
+        reader = reader.skip_percepts();
+    }
     let mut kept = Vec::new();
     loop {
         let (line, offset) = reader.position();
@@ -191,23 +209,30 @@ fn index_trace(
             indexed.first_label = episode.header.label.clone();
             indexed.first_loops = episode.header.loops.clone();
         }
-        let view = indexed.convert(trace, &episode, tasks)?;
-        let inline = keep(&view)?;
+        let (outcome, inline) = match keep.as_mut() {
+            Some(keep) => {
+                let view = indexed.convert(trace, &episode, tasks)?;
+                let inline = keep(&view)?;
+                let outcome = view.outcome.clone();
+                if inline {
+                    kept.push(view);
+                }
+                (outcome, inline)
+            }
+            None => (indexed.outcome(&episode, tasks)?, false),
+        };
         indexed.episodes.push(Located {
             summary: EpisodeSummary {
-                episode: view.episode,
-                seed: view.seed,
-                steps: view.n as u64,
-                outcome: view.outcome.clone(),
+                episode: episode.header.episode,
+                seed: episode.header.seed,
+                steps: episode.steps.len() as u64,
+                outcome,
                 inline,
             },
             line,
             offset,
             header_line: episode.header_line,
         });
-        if inline {
-            kept.push(view);
-        }
     }
     progress.finish_and_clear();
     if indexed.episodes.is_empty() {
@@ -242,13 +267,7 @@ pub fn build(
     for (t, path) in paths.iter().enumerate() {
         let first = t == 0;
         let mut taken = 0;
-        let (indexed, kept) = index_trace(path, t, tasks, |view| {
-            if !inline {
-                return Ok(false);
-            }
-            if let Some(k) = episode {
-                return Ok(view.episode == k);
-            }
+        let mut by_budget = |view: &EpisodeView| {
             if let Some(w) = &wanted {
                 return Ok(w.contains(&view.episode));
             }
@@ -258,7 +277,18 @@ pub fn build(
             budget = if fits { budget.saturating_sub(size) } else { 0 };
             taken += usize::from(fits);
             Ok(fits)
-        })?;
+        };
+        // Served, or one episode asked for: the index alone, that episode read again after.
+        let keep: Option<&mut Keep<'_>> = (inline && episode.is_none()).then_some(&mut by_budget);
+        let (mut indexed, mut kept) = index_trace(path, t, tasks, keep)?;
+        if let (true, Some(k)) = (inline, episode) {
+            if indexed.episodes.iter().any(|e| e.summary.episode == k) {
+                kept.push(indexed.episode_view(t, k, tasks).map_err(|e| e.to_string())?);
+                if let Some(e) = indexed.episodes.iter_mut().find(|e| e.summary.episode == k) {
+                    e.summary.inline = true;
+                }
+            }
+        }
         if first {
             wanted = Some(kept.iter().map(|v| v.episode).collect());
         }
