@@ -35,8 +35,8 @@ impl Disagreements {
     }
 }
 
-/// The driving arbiter with its shadows. The shadows draw from a copy of the episode's
-/// arbiter stream taken before the driver decides, so that the driver's decisions, and with
+/// The driving arbiter with its shadows. Each shadow draws from its own copy of the
+/// episode's arbiter stream taken before the driver decides, so that the driver's decisions, and with
 /// them the episodes, are those it makes alone, and the counts are the same however the
 /// battery's episodes are spread over threads.
 pub struct Shadowed<A> {
@@ -57,10 +57,13 @@ impl<A> Shadowed<A> {
 
 impl<P, F, A: Arbiter<P, F>> Arbiter<P, F> for Shadowed<A> {
     fn decide(&mut self, input: &ArbiterInput<'_, P, F>, rng: &mut Rng) -> Decision {
-        let mut own: Rng = rng.clone();
+        // Each shadow draws from its own copy of the stream as the driver found it, so that
+        // what one shadow decides does not depend on which others are asked before it.
+        let before: Rng = rng.clone();
         let decision = self.driver.decide(input, rng);
         self.counts.steps.fetch_add(1, Ordering::Relaxed);
         for (shadow, differ) in self.shadows.iter_mut().zip(&self.counts.differ) {
+            let mut own = before.clone();
             if shadow.decide(input, &mut own).selected() != decision.selected() {
                 differ.fetch_add(1, Ordering::Relaxed);
             }

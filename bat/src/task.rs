@@ -89,7 +89,9 @@ impl ForagingTask {
 
     /// A foraging task called `name`: the reference protocol, labels and training, flown by the
     /// bat `make` assembles (its own classes, loops, arbiters, and a world hook, say a prey
-    /// that moves). Every tool serves it as it serves `foraging`.
+    /// that moves). Every tool serves it as it serves `foraging`. Its default policy is the
+    /// reference SEN's, which flies `avoid` and `approach`: a bat of other loops gives its
+    /// own with `--policy`.
     pub fn of_bat(
         name: &str,
         description: &str,
@@ -191,10 +193,14 @@ impl Task for ForagingTask {
             .unwrap_or_default()
     }
 
+    /// The reference comparison, less what this task's bat does not register (a bat of one's
+    /// own may drop or rename arbiters; `--arbiters` names any of its own).
     fn compared_arbiters(&self) -> Vec<String> {
         ["sen", "rule", "oracle", "priority", "fixed:avoid", "random"]
+            .into_iter()
+            .filter(|n| self.bat().is_ok_and(|b| b.arbiters.contains(n)))
             .map(String::from)
-            .into()
+            .collect()
     }
 
     fn takes_policy(&self, name: &str) -> bool {

@@ -163,12 +163,12 @@ impl App {
     }
 }
 
-/// `brooks tasks`: every task with its loops, arbiters and outcome labels.
 /// Why a command failed: the one line `brooks` prints after `brooks: `.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct AppError(pub String);
 
+/// `brooks tasks`: every task with its loops, arbiters and outcome labels.
 fn list(tasks: &TaskRegistry) -> Result<(), Box<dyn std::error::Error>> {
     for (i, task) in tasks.iter().enumerate() {
         let default = if i == 0 { " (default)" } else { "" };

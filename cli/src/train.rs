@@ -69,8 +69,12 @@ pub fn run(args: &TrainArgs, tasks: &TaskRegistry) -> Result<(), Box<dyn Error>>
             seed: args.bank_seed,
         },
     };
+    // The bar runs to the iterations asked for, else to the schedule's budget (both capped by
+    // it, as the trainer is); a resumed run's bar starts where the first report puts it.
+    let spec: brooks_sen::config::TrainingSpec = brooks::spec::load(&args.spec)?;
+    let until = args.iterations.unwrap_or(spec.max_iterations).min(spec.max_iterations);
     let bar = (!args.quiet).then(|| {
-        let bar = ProgressBar::new(args.iterations.unwrap_or(0));
+        let bar = ProgressBar::new(until);
         bar.set_style(
             ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos} it · {per_sec} · {msg}")
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),

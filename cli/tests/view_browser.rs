@@ -45,6 +45,12 @@ fn browser() -> Option<(PathBuf, PathBuf)> {
     }
 }
 
+/// One browser test at a time: they would share the 2 cores of CI, and one of them is timed.
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    ONE.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 fn run_ok(cmd: &mut Command) -> String {
     let out = cmd.output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -300,6 +306,7 @@ fn the_page_shows_the_traces_steps_in_chromium() {
     let Some((chromium, chromedriver)) = browser() else {
         return;
     };
+    let _one = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let (avoid_path, avoid) = fresh_trace(dir.path(), "fixed:avoid");
     let (rule_path, rule) = fresh_trace(dir.path(), "rule");
@@ -426,6 +433,7 @@ fn a_docking_page_and_a_page_of_two_experiments_in_chromium() {
     let Some((chromium, chromedriver)) = browser() else {
         return;
     };
+    let _one = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let meadow = record(dir.path(), "docking/specs/meadow.toml", "meadow", "utility", 2);
     let page = dir.path().join("meadow.html");
@@ -527,6 +535,7 @@ fn switching_episodes_of_a_1000_episode_trace_takes_under_200_ms() {
     let Some((chromium, chromedriver)) = browser() else {
         return;
     };
+    let _one = one_at_a_time();
     let dir = tempfile::tempdir().unwrap();
     let trace = dir.path().join("many.jsonl");
     generated_trace(&trace, 1000, 200);

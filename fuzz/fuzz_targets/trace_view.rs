@@ -1,7 +1,8 @@
 //! The viewer's reader of traces on arbitrary bytes: `TraceReader` and the conversion to page
 //! data must return an error naming a line, never panic, and whatever they accept must render
 //! into a page whose inline data cannot close its script element. The reader that skips
-//! percepts must read the same episodes, and fail at the same line, as the one that keeps them.
+//! percepts must read the same episodes, and fail at the same line, as the one that keeps them,
+//! but where the fault lies inside a percept it does not read.
 #![no_main]
 
 use brooks::trace::read::TraceReader;
@@ -46,6 +47,9 @@ fuzz_target!(|data: &[u8]| {
                     .all(|(x, y)| x.info == y.info && y.percept.is_none()));
             }
             (Err(a), Some(Err(b))) => assert_eq!(a.line, b.line, "{a} vs {b}"),
+            // A fault in a percept (a number JSON cannot hold) that the skipping reader did not
+            // read: from here on the two readers read different episodes.
+            (Err(_), Some(Ok(_))) => break,
             _ => panic!("the readers disagree: {read:?} vs {skipped:?}"),
         }
         match read {

@@ -66,9 +66,13 @@ impl RecordedStep {
 
 /// A `step` line as written, its percept read as `P`: JSON for a reader that keeps percepts,
 /// skipped unread ([`serde::de::IgnoredAny`]) for one that does not (the bulk of a trace
-/// recorded with percepts).
+/// recorded with percepts). Any field it does not know sends the line to the general path,
+/// which reads it as before (extra fields are kept out of this fast one, not refused).
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct StepLine<P> {
+    #[serde(rename = "type")]
+    _type: serde::de::IgnoredAny,
     episode: u64,
     step: u64,
     #[serde(default)]
@@ -270,9 +274,12 @@ impl<R: BufRead> TraceReader<R> {
         }
     }
 
-    /// The next non-blank line, parsed; `None` at the end of the input. A step line is read
-    /// once, into its fields; any other line (a few per episode) through JSON.
-    fn next_line(&mut self) -> Result<Option<(usize, Line)>, TraceReadError> {
+    /// The next non-blank line, parsed; `None` at the end of the input. Where a step may come
+    /// (`steps`), a step line is read once, straight into its fields; any other line, and any
+    /// step line that path does not take, is read as JSON first, so that its errors say what
+    /// they always said. Skipped percepts are not read, so a number out of range inside one
+    /// is not seen.
+    fn next_line(&mut self, steps: bool) -> Result<Option<(usize, Line)>, TraceReadError> {
         loop {
             self.buffer.clear();
             let read = self
@@ -295,26 +302,36 @@ impl<R: BufRead> TraceReader<R> {
                     e.column()
                 )
             };
-            let kind = serde_json::from_str::<LineType<'_>>(text);
-            if matches!(&kind, Ok(LineType { kind: Some(k) }) if k == "step") {
-                let step = if self.percepts {
-                    serde_json::from_str::<StepLine<Value>>(text).map(|mut s| {
+            let is_step = steps
+                && text.starts_with('{')
+                && matches!(serde_json::from_str::<LineType<'_>>(text), Ok(LineType { kind: Some(k) }) if k == "step");
+            if is_step {
+                let fast = if self.percepts {
+                    serde_json::from_str::<StepLine<Value>>(text).ok().map(|mut s| {
                         let percept = s.percept.take();
                         s.recorded(percept, self.line)
                     })
                 } else {
-                    serde_json::from_str::<StepLine<serde::de::IgnoredAny>>(text).map(|s| s.recorded(None, self.line))
+                    serde_json::from_str::<StepLine<serde::de::IgnoredAny>>(text)
+                        .ok()
+                        .map(|s| s.recorded(None, self.line))
                 };
-                return match step {
-                    Ok(step) => Ok(Some((self.line, Line::Step(step)))),
-                    // Syntax errors as for any line; a field amiss as the step's.
-                    Err(e) if e.is_syntax() || e.is_eof() => Err(self.error(self.line, not_json(e))),
-                    Err(e) => Err(self.error(self.line, format!("step line: {}", without_position(&e)))),
-                };
+                if let Some(step) = fast {
+                    return Ok(Some((self.line, Line::Step(step))));
+                }
             }
             let value: Value = serde_json::from_str(text).map_err(|e| self.error(self.line, not_json(e)))?;
             let parsed =
                 TraceLine::deserialize(&value).map_err(|e| self.error(self.line, describe_line_error(&value, e)))?;
+            if let (true, TraceLine::Step(_)) = (steps, &parsed) {
+                let mut step =
+                    RecordedStep::deserialize(&value).map_err(|e| self.error(self.line, format!("step line: {e}")))?;
+                step.line = self.line;
+                if !self.percepts {
+                    step.percept = None;
+                }
+                return Ok(Some((self.line, Line::Step(step))));
+            }
             return Ok(Some((self.line, Line::Other(parsed))));
         }
     }
@@ -331,7 +348,7 @@ impl<R: BufRead> TraceReader<R> {
     }
 
     fn read_episode(&mut self) -> Result<Option<RecordedEpisode>, TraceReadError> {
-        let Some((header_line, first)) = self.next_line()? else {
+        let Some((header_line, first)) = self.next_line(false)? else {
             self.done = true;
             return Ok(None);
         };
@@ -345,7 +362,7 @@ impl<R: BufRead> TraceReader<R> {
                 format!("the trace ends inside episode {ep} (no `end` line): it is truncated"),
             )
         };
-        let (reset_line, reset) = match self.next_line()? {
+        let (reset_line, reset) = match self.next_line(false)? {
             Some((line, Line::Other(TraceLine::Reset { episode, info }))) if episode == ep => (line, info),
             Some((line, Line::Other(TraceLine::Reset { episode, .. }))) => {
                 return Err(self.error(line, format!("reset of episode {episode} inside episode {ep}")))
@@ -363,10 +380,12 @@ impl<R: BufRead> TraceReader<R> {
         };
         let mut steps = Vec::new();
         loop {
-            let Some((line, parsed)) = self.next_line()? else {
+            let Some((line, parsed)) = self.next_line(true)? else {
                 return Err(cut_off(self));
             };
             match parsed {
+                // Where steps come, `next_line` reads every step line as one.
+                Line::Other(TraceLine::Step(_)) => return Err(self.error(line, "a step line not read as a step")),
                 Line::Step(step) => {
                     if step.episode != ep {
                         return Err(self.error(line, format!("a step of episode {} inside episode {ep}", step.episode)));
@@ -386,8 +405,6 @@ impl<R: BufRead> TraceReader<R> {
                     }
                     steps.push(step);
                 }
-                // Every `step` line is read as a step: this is no trace this reader wrote.
-                Line::Other(TraceLine::Step(_)) => return Err(self.error(line, "a step line that is not one")),
                 Line::Other(TraceLine::End(end)) => {
                     if end.episode != ep {
                         return Err(self.error(line, format!("the end of episode {} inside episode {ep}", end.episode)));
@@ -525,6 +542,87 @@ mod tests {
         let err = read(&lines).unwrap_err();
         assert_eq!(err.line, 4);
         assert!(err.reason.contains("missing field `reward`"), "{err}");
+    }
+
+    /// The first error of `lines`, read keeping percepts and skipping them.
+    fn both_errors(lines: &[String]) -> (TraceReadError, TraceReadError) {
+        let text = lines.join("\n");
+        let first = |reader: TraceReader<&[u8]>| reader.collect::<Result<Vec<_>, _>>().unwrap_err();
+        (
+            first(TraceReader::new(text.as_bytes(), "t.jsonl")),
+            first(TraceReader::new(text.as_bytes(), "t.jsonl").skip_percepts()),
+        )
+    }
+
+    #[test]
+    fn step_lines_read_in_one_pass_give_the_errors_they_always_gave() {
+        let with = |i: usize, line: &str| {
+            let mut lines = trace(2);
+            lines[i] = line.to_string();
+            lines
+        };
+        let cases: [(Vec<String>, usize, &str); 6] = [
+            // A step where the header or the reset should be is judged by its place.
+            (with(0, &step(0)), 1, "expected an `episode` line to start an episode"),
+            (with(1, &step(0)), 2, "has no `reset` line after its header"),
+            // Not an object, a field missing, a number JSON cannot hold in a field it does not know.
+            (
+                with(2, r#"["step",0]"#),
+                3,
+                "a JSON line without a `type`: not a brooks trace",
+            ),
+            (
+                with(2, &step(0).replace(r#""reward":0.5,"#, "")),
+                3,
+                "step line: missing field `reward`",
+            ),
+            (
+                with(
+                    2,
+                    &step(0).replace(r#""reward":0.5,"#, r#""reward":0.5,"extra":1e400,"#),
+                ),
+                3,
+                "number out of range",
+            ),
+            (
+                with(2, &step(0).replace(r#""reward":0.5,"#, r#""reward":"x","#)),
+                3,
+                "step line: invalid type",
+            ),
+        ];
+        for (lines, line, reason) in cases {
+            for err in <[TraceReadError; 2]>::from(both_errors(&lines)) {
+                assert_eq!(err.line, line, "{err}");
+                assert!(err.reason.contains(reason), "{err} (wanted {reason})");
+            }
+        }
+        // A key given twice is read as JSON reads it, the last one kept.
+        let mut lines = trace(2);
+        lines[2] = step(0).replace(r#""reward":0.5,"#, r#""reward":9.0,"reward":0.5,"#);
+        let episodes = read(&lines).unwrap();
+        assert_eq!(episodes[0].steps[0].reward, 0.5);
+        // Skipped, a percept is not read: a reader that skips it sees the same episode without it.
+        let mut lines = trace(2);
+        lines[2] = step(0).replace(r#""step":0,"#, r#""step":0,"percept":{"left":[1.0],"right":[2.0]},"#);
+        let text = lines.join("\n");
+        let kept: Vec<_> = TraceReader::new(text.as_bytes(), "t.jsonl")
+            .collect::<Result<_, _>>()
+            .unwrap();
+        let skipped: Vec<_> = TraceReader::new(text.as_bytes(), "t.jsonl")
+            .skip_percepts()
+            .collect::<Result<_, _>>()
+            .unwrap();
+        assert!(kept[0].steps[0].percept.is_some() && skipped[0].steps[0].percept.is_none());
+        assert_eq!(kept[0].steps[1], skipped[0].steps[1]);
+        // …and so does not see a fault inside it, which the reader that keeps it refuses.
+        let mut lines = trace(2);
+        lines[2] = step(0).replace(r#""step":0,"#, r#""step":0,"percept":{"left":[1e400],"right":[2.0]},"#);
+        let (kept, _) = both_errors(&[lines.clone(), vec![step(9)]].concat());
+        assert!(kept.line == 3 && kept.reason.contains("number out of range"), "{kept}");
+        assert!(TraceReader::new(lines.join("\n").as_bytes(), "t.jsonl")
+            .skip_percepts()
+            .collect::<Result<Vec<_>, _>>()
+            .is_ok());
     }
 
     #[test]

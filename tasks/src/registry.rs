@@ -72,8 +72,11 @@ impl TaskRegistry {
     /// The task of a trace's run label; `path` names the trace in errors. The label's spec
     /// must name the same task as the label.
     pub fn of_label(&self, label: &RunLabel, spec: &ExperimentSpec, path: &str) -> Result<&dyn Task, TaskError> {
-        let named = label.task.as_deref().or(spec.agent.task.as_deref());
-        let task = self.get(named, path, "label.task")?;
+        // The label's task, else (a trace written before tasks were named) its spec's.
+        let task = match label.task.as_deref() {
+            Some(recorded) => self.get(Some(recorded), path, "label.task")?,
+            None => self.get(spec.agent.task.as_deref(), &spec.origin, TASK_KEY)?,
+        };
         if let (Some(recorded), Some(in_spec)) = (label.task.as_deref(), spec.agent.task.as_deref()) {
             if recorded != in_spec {
                 return Err(TaskError::Key {

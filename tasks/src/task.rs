@@ -176,7 +176,8 @@ pub trait Task: Send + Sync {
     }
 
     /// The label of a recorded episode, as the task's labeller gives it (`Discard` for an
-    /// episode its protocol would have re-drawn).
+    /// episode its protocol would have re-drawn). Its steps' percepts may be `None` (the viewer
+    /// indexes a trace with percepts skipped): a labeller reads the cues and the info.
     fn label_recorded(
         &self,
         _spec: &ExperimentSpec,

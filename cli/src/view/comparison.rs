@@ -74,12 +74,14 @@ fn pair(a: &IndexedTrace, b: &IndexedTrace) -> Vec<String> {
             ));
         }
     }
+    let seeds_of_b: std::collections::HashMap<u64, u64> =
+        b.episodes.iter().map(|e| (e.summary.episode, e.summary.seed)).collect();
     let shared: Vec<(u64, u64, u64)> = a
         .episodes
         .iter()
         .filter_map(|ea| {
-            let eb = b.episodes.iter().find(|eb| eb.summary.episode == ea.summary.episode)?;
-            Some((ea.summary.episode, ea.summary.seed, eb.summary.seed))
+            let sb = seeds_of_b.get(&ea.summary.episode)?;
+            Some((ea.summary.episode, ea.summary.seed, *sb))
         })
         .collect();
     let differing: Vec<&(u64, u64, u64)> = shared.iter().filter(|(_, sa, sb)| sa != sb).collect();

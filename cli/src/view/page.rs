@@ -527,6 +527,13 @@ pub fn episode_view(
             let is_envelope = ear_rows.as_ref().is_none_or(|(e, _, _)| *e == c);
             match ears(value) {
                 Some((left, right)) if is_envelope => {
+                    if left.len() != right.len() {
+                        return Err(bad_row(format!(
+                            "step {t}: a percept of {} and {} bins: both ears hear the same bins",
+                            left.len(),
+                            right.len()
+                        )));
+                    }
                     let (_, l, r) = ear_rows.get_or_insert_with(|| (c, Rows::default(), Rows::default()));
                     l.push(t, &left).map_err(bad_row)?;
                     r.push(t, &right).map_err(bad_row)?;
@@ -833,6 +840,18 @@ mod tests {
         // Read as the reference bat's (the envelope at the top), the same trace has no ears.
         let v = episode_view("t.jsonl", 0, &episode, &Rebuilt::default(), String::new()).unwrap();
         assert!(v.percept.is_none() && v.channels.is_empty());
+    }
+
+    #[test]
+    fn ears_of_different_widths_are_an_error_at_their_line() {
+        let text = three_loop_trace().replace(
+            r#""left":[0.5,0.6],"right":[0.7,0.8]"#,
+            r#""left":[0.5,0.6],"right":[0.7,0.8,0.9]"#,
+        );
+        let episode = TraceReader::new(text.as_bytes(), "t.jsonl").next().unwrap().unwrap();
+        let err = episode_view("t.jsonl", 0, &episode, &Rebuilt::default(), String::new()).unwrap_err();
+        assert_eq!(err.line, 5);
+        assert!(err.reason.contains("a percept of 2 and 3 bins"), "{err}");
     }
 
     #[test]

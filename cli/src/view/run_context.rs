@@ -96,6 +96,17 @@ impl RunContext {
             Ok(Verdict::Keep(label)) => label,
             Ok(Verdict::Discard) => "discarded by the protocol".to_string(),
             Err(brooks_tasks::TaskError::Unsupported { .. }) => plain_outcome(episode),
+            // The reader's own error names the step's line already: pass it on as it is.
+            Err(brooks_tasks::TaskError::Task(e)) if e.is::<TraceReadError>() => {
+                return Err(e
+                    .downcast_ref::<TraceReadError>()
+                    .cloned()
+                    .unwrap_or_else(|| TraceReadError {
+                        path: path.to_string(),
+                        line: episode.end_line,
+                        reason: e.to_string(),
+                    }))
+            }
             Err(e) => {
                 return Err(TraceReadError {
                     path: path.to_string(),
