@@ -193,6 +193,22 @@ impl Task for ForagingTask {
             .unwrap_or_default()
     }
 
+    fn cues(&self) -> Vec<Part> {
+        self.bat()
+            .map(|b| b.cues.describe().map(|(n, d)| Part::new(n, d)).collect())
+            .unwrap_or_default()
+    }
+
+    fn arenas(&self) -> Vec<String> {
+        self.bat()
+            .map(|b| b.catalog.arenas.names().map(String::from).collect())
+            .unwrap_or_default()
+    }
+
+    fn labellers(&self) -> Vec<String> {
+        vec!["foraging".to_string()]
+    }
+
     /// The reference comparison, less what this task's bat does not register (a bat of one's
     /// own may drop or rename arbiters; `--arbiters` names any of its own).
     fn compared_arbiters(&self) -> Vec<String> {

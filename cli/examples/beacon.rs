@@ -213,6 +213,16 @@ impl Task for BeaconTask {
             .unwrap_or_default()
     }
 
+    fn cues(&self) -> Vec<Part> {
+        self.bat()
+            .map(|b| b.cues.describe().map(|(n, d)| Part::new(n, d)).collect())
+            .unwrap_or_default()
+    }
+
+    fn labellers(&self) -> Vec<String> {
+        vec![TASK.into()]
+    }
+
     fn compared_arbiters(&self) -> Vec<String> {
         ["beacon-priority", "fixed:approach", "random"].map(String::from).into()
     }

@@ -176,6 +176,9 @@ fn list(tasks: &TaskRegistry) -> Result<(), Box<dyn std::error::Error>> {
         let names = |parts: Vec<brooks_tasks::Part>| parts.into_iter().map(|p| p.name).collect::<Vec<_>>().join(", ");
         println!("  loops     {}", names(task.loops()));
         println!("  arbiters  {}", names(task.arbiters()));
+        println!("  cues      {}", names(task.cues()));
+        println!("  arenas    {}", task.arenas().join(", "));
+        println!("  labellers {}", task.labellers().join(", "));
         let outcomes: Vec<String> = task
             .outcomes()
             .into_iter()

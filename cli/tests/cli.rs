@@ -453,3 +453,29 @@ fn the_bank_cache_gives_the_same_traces_as_no_cache() {
         "the damaged snapshot was not replaced"
     );
 }
+
+#[test]
+fn tasks_lists_every_task_with_its_registries() {
+    let o = brooks().arg("tasks").output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let (foraging, docking) = out.split_once("\ndocking: ").unwrap_or_else(|| panic!("{out}"));
+    assert!(foraging.starts_with("foraging (default): "), "{out}");
+    for line in [
+        "loops     approach, avoid",
+        "cues      echo",
+        "arenas    box, donut",
+        "labellers foraging",
+        "outcomes  success (success), miss, bail, wrong_way",
+    ] {
+        assert!(foraging.contains(line), "no `{line}` in:\n{foraging}");
+    }
+    for line in [
+        "loops     approach, avoid, dock, search",
+        "cues      spectral",
+        "labellers docking",
+        "docked (success)",
+    ] {
+        assert!(docking.contains(line), "no `{line}` in:\n{docking}");
+    }
+}

@@ -124,6 +124,23 @@ impl Task for DockingTask {
             .unwrap_or_default()
     }
 
+    fn cues(&self) -> Vec<Part> {
+        vec![Part::new(
+            crate::assembly::CUES,
+            "echo onset, IID and how flower-like the first echo's spectrum is",
+        )]
+    }
+
+    fn arenas(&self) -> Vec<String> {
+        self.nectar()
+            .map(|n| n.catalog.arenas.names().map(String::from).collect())
+            .unwrap_or_default()
+    }
+
+    fn labellers(&self) -> Vec<String> {
+        vec![crate::assembly::LABELLER.to_string()]
+    }
+
     fn compared_arbiters(&self) -> Vec<String> {
         ["utility", "subsumption", "sen", "random"].map(String::from).into()
     }

@@ -135,6 +135,21 @@ pub trait Task: Send + Sync {
     /// Its arbiters by registered name (`fixed:LOOP` is written `fixed`).
     fn arbiters(&self) -> Vec<Part>;
 
+    /// Its cue extractors by registered name (`[agent] cues`).
+    fn cues(&self) -> Vec<Part> {
+        Vec::new()
+    }
+
+    /// Its arenas by registered name (`arena = "NAME"`, `extends = "NAME"`).
+    fn arenas(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// Its labellers by name (`[protocol] labeller`).
+    fn labellers(&self) -> Vec<String> {
+        Vec::new()
+    }
+
     /// The arbiters `brooks compare` flies when none are named.
     fn compared_arbiters(&self) -> Vec<String> {
         self.arbiters().into_iter().map(|a| a.name).collect()
