@@ -5,6 +5,7 @@
 //! registers its own parts in the same registries and flies them with the same battery
 //! runner.
 
+use crate::labeller::ForagingLabeller;
 use crate::policy::{Policy, PolicySource};
 use crate::BatError;
 use brooks::registry::Registry;
@@ -22,7 +23,7 @@ use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::{EchoVr, HookFactory};
 use brooks_worlds::experiment::{Catalog, ExperimentSpec, World};
-use brooks_worlds::outcome::{ForagingLabeller, LabelRules, Sides};
+use brooks_worlds::outcome::{LabelRules, Sides};
 use std::sync::Arc;
 
 /// A loop of the bat.

@@ -11,9 +11,10 @@
 //! | --- | --- |
 //! | [`assembly`] | [`Bat`]: the parts by name (cues, loops, arbiters, classes, arenas), the agent, the world, the training environment |
 //! | [`bank`] | where echoes come from: `procedural`, `measured:DIR`, `layout:DIR` |
-//! | [`experiments`] | the paper's experiments (embedded) and the label traces carry |
+//! | [`experiments`] | the paper's experiments (embedded); the label traces carry is `brooks_tasks::RunLabel` |
 //! | [`policy`] | the committed default SEN (embedded) and policy files |
 //! | [`battery`] | many episodes of one experiment, on all cores |
+//! | [`labeller`] | the reference protocols' labeller, which reads EchoVR's step info (§5.8) |
 //! | [`training`] | the SEN's curriculum: schedule, environment, backend |
 //! | [`training_run`] | the training driver every task's `brooks train` calls |
 //! | [`task`] | [`ForagingTask`]: the bat as the `foraging` task every tool serves |
@@ -45,6 +46,7 @@ pub mod bank_cache;
 pub mod battery;
 mod error;
 pub mod experiments;
+pub mod labeller;
 pub mod policy;
 pub mod reproduce;
 pub mod selection;

@@ -10,6 +10,7 @@
 //! value (`bat/tests/selection_env.rs`).
 
 use crate::assembly::{Bat, TrainingEnv};
+use crate::labeller::ForagingLabeller;
 use crate::training::Schedule;
 use crate::BatError;
 use brooks::battery::{Labeller, Verdict};
@@ -21,7 +22,7 @@ use brooks_worlds::cochlea::Cochlea;
 use brooks_worlds::echo_bank::EchoBank;
 use brooks_worlds::echo_vr::EchoInfo;
 use brooks_worlds::experiment::{ExperimentSpec, Task};
-use brooks_worlds::outcome::{ForagingEpisode, ForagingLabeller};
+use brooks_worlds::outcome::ForagingEpisode;
 use std::sync::Arc;
 use thiserror::Error;
 

@@ -4,12 +4,15 @@
 mod common;
 
 use brooks::battery::{run_battery, run_battery_batched, BatteryConfig, TraceMode};
+use brooks::battery::{EpisodeOutcome, Labeller, Verdict};
+use brooks::trace::{StepRecord, TraceError};
 use brooks::{Agent, AssemblyError, BinauralEnvelope, BoxedBehavior};
+use brooks::{EpisodeSummary, Event, TraceSink};
 use brooks_arbiters::{EchoRule, EchoRuleConfig, Oracle, OracleConfig};
 use brooks_behaviors::{Approach, Avoid, EchoCueExtractor, EchoCues};
 use brooks_worlds::cochlea::Cochlea;
+use brooks_worlds::echo_vr::EchoInfo;
 use brooks_worlds::experiment::ExperimentSpec;
-use brooks_worlds::outcome::{ForagingLabeller, ForagingRates};
 use common::{echo_vr, spec};
 use std::path::PathBuf;
 
@@ -69,6 +72,58 @@ fn a_bad_spec_names_the_file_key_and_reason() {
     assert!(err.contains("relaxed_distance_m"), "{err}");
 }
 
+/// A labeller of the tests' own (the reference bat's is `brooks-bat`'s): how the episode ended,
+/// and where; with `captures_only`, it keeps captures only and discards the rest, so that a
+/// battery re-draws attempts.
+#[derive(Clone, Copy)]
+struct EndOf {
+    captures_only: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct Ended {
+    label: String,
+    x_m: f64,
+    y_m: f64,
+}
+
+impl EpisodeOutcome for Ended {
+    fn label(&self) -> &str {
+        &self.label
+    }
+}
+
+fn labels() -> Vec<String> {
+    ["capture", "collision", "other"].map(String::from).into()
+}
+
+impl<P, F> TraceSink<P, F, EchoInfo> for EndOf {
+    fn record(&mut self, _record: &StepRecord<'_, P, F, EchoInfo>) -> Result<(), TraceError> {
+        Ok(())
+    }
+}
+
+impl<P, F> Labeller<P, F, EchoInfo> for EndOf {
+    type Outcome = Ended;
+
+    fn outcome(&mut self, summary: &EpisodeSummary<EchoInfo>) -> Verdict<Ended> {
+        let info = &summary.last_info;
+        let label = match info.event {
+            Event::Capture { .. } => "capture",
+            Event::Collision { .. } => "collision",
+            _ => "other",
+        };
+        if self.captures_only && label != "capture" {
+            return Verdict::Discard;
+        }
+        Verdict::Keep(Ended {
+            label: label.into(),
+            x_m: info.pose.x_m(),
+            y_m: info.pose.y_m(),
+        })
+    }
+}
+
 #[test]
 fn a_box_maze_battery_runs_and_does_not_depend_on_the_thread_count() {
     let spec = spec("box-maze");
@@ -78,8 +133,7 @@ fn a_box_maze_battery_runs_and_does_not_depend_on_the_thread_count() {
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
     let world = || echo_vr(&spec);
-    let labels = spec.protocol.labels.unwrap();
-    let labeller = || ForagingLabeller::new(labels, false, false);
+    let labeller = || EndOf { captures_only: false };
     let a = one
         .install(|| run_battery(world, make, labeller, &config, &|_| {}))
         .unwrap();
@@ -88,8 +142,7 @@ fn a_box_maze_battery_runs_and_does_not_depend_on_the_thread_count() {
         .unwrap();
     assert_eq!(a.episodes, b.episodes);
     assert_eq!(a.episodes.len(), 6);
-    let rates = a.rates();
-    println!("oracle, 6 episodes: {rates:?}");
+    println!("oracle, 6 episodes: {:?}", a.label_rates(&labels()));
     for e in &a.episodes {
         assert_eq!(e.selections.len() as u64, e.steps);
         assert!(e.steps > 10, "an episode of {} steps", e.steps);
@@ -103,7 +156,7 @@ fn a_box_maze_battery_runs_and_does_not_depend_on_the_thread_count() {
         &|_| {},
     )
     .unwrap();
-    println!("rule, 6 episodes: {:?}", rule.rates());
+    println!("rule, 6 episodes: {:?}", rule.label_rates(&labels()));
 }
 
 /// Episodes flown side by side, their stimuli sensed together, give the report of episodes
@@ -120,8 +173,7 @@ fn a_batched_battery_equals_the_single_one_whatever_the_threads_and_lanes() {
     config.trace_percepts = true;
     let make = || agent(Box::new(EchoRule::new(EchoRuleConfig::default(), "avoid", "approach")));
     let world = || echo_vr(&spec);
-    let labels = spec.protocol.labels.unwrap();
-    let labeller = || ForagingLabeller::new(labels, false, true);
+    let labeller = || EndOf { captures_only: true };
     let alone = run_battery(world, make, labeller, &config, &|_| {}).unwrap();
     assert!(
         alone.attempts > 9,
