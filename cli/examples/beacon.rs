@@ -26,7 +26,7 @@ use brooks_tasks::report::{label_rates, labelled};
 use brooks_tasks::{
     ArbiterRequest, BatteryRequest, OutcomeLabel, Part, ReplayRequest, Replayed, RunLabel, Task, TaskError, TaskReport,
 };
-use brooks_worlds::classes::{reference, ClassRegistry, ObjectClass};
+use brooks_worlds::classes::{reference, ClassLook, ClassRegistry, ObjectClass, Shape};
 use brooks_worlds::echo_vr::EchoInfo;
 use brooks_worlds::experiment::{ExperimentSpec, World};
 use serde::{Deserialize, Serialize};
@@ -46,6 +46,11 @@ fn beacon() -> ObjectClass {
         // Its own folder: a measured bank has no recordings of it, the procedural one does.
         folder: TASK.into(),
         contact_radius_m: 0.5,
+        // The viewer draws it as the example says: an amber diamond.
+        look: Some(ClassLook {
+            colour: "#ff8f00".into(),
+            shape: Shape::Diamond,
+        }),
         ..reference::pole()
     }
 }
@@ -355,6 +360,10 @@ mod tests {
         brooks(&["view", &trace_s, "--out", &page_s]).unwrap();
         let html = std::fs::read_to_string(&page).unwrap();
         assert!(html.contains("\"beacon\""), "the page draws the beacon class");
+        assert!(
+            html.contains(r##""colour":"#ff8f00","shape":"diamond""##),
+            "as it declares"
+        );
         assert!(
             LABELS.iter().any(|l| html.contains(&format!("\"{l}\""))),
             "the page labels outcomes"

@@ -233,6 +233,21 @@ fn run_replay_and_view_fly_the_docking_task() {
         .map(|c| c["name"].as_str().unwrap())
         .collect();
     assert!(classes.contains(&"flower") && classes.contains(&"plant"), "{classes:?}");
+    // The flower is drawn as it declares itself; the plant, which declares nothing, by role.
+    let flower = view["arena"]["classes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "flower")
+        .unwrap();
+    assert_eq!(
+        (&flower["colour"], &flower["shape"], &flower["role"]),
+        (
+            &serde_json::json!("#c2185b"),
+            &serde_json::json!("disc"),
+            &serde_json::json!("goal")
+        )
+    );
     assert_eq!(view["loops"], serde_json::json!(["avoid", "search", "dock"]));
     let labels: Vec<&str> = data["traces"][0]["episodes"]
         .as_array()

@@ -22,7 +22,7 @@
 //! ears, 7000 samples at 300 kHz, the emission leak, room clutter and noise), so that
 //! `brooks echo synth --class flower` writes them like any class.
 
-use brooks_worlds::classes::{ObjectClass, ProceduralObject, WindowTable};
+use brooks_worlds::classes::{ClassLook, ObjectClass, ProceduralObject, Shape, WindowTable};
 use brooks_worlds::echo_bank::procedural::Scene;
 use brooks_worlds::synthesis::windows::Window;
 use brooks_worlds::waveform::SPEED_OF_SOUND_M_S;
@@ -208,6 +208,11 @@ pub fn flower(model: FlowerModel) -> Result<ObjectClass, String> {
         aspects_deg: aspects_deg(),
         windows: Arc::new(WindowTable { windows }),
         model: Arc::new(model),
+        // Drawn as what it is, a bloom, whatever role a task gives it.
+        look: Some(ClassLook {
+            colour: "#c2185b".into(),
+            shape: Shape::Disc,
+        }),
     })
 }
 

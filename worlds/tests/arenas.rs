@@ -183,6 +183,7 @@ fn bush() -> ObjectClass {
         aspects_deg: vec![0],
         windows: Arc::new(WindowTable { windows }),
         model: Arc::new(Bush),
+        look: None,
     }
 }
 

@@ -93,6 +93,9 @@ pub struct ClassView {
     /// What touching it does in this task (`obstacle`, `food`, `goal`): the page's default
     /// colour for it.
     pub role: &'static str,
+    /// The colour (`#rrggbb`) and shape the class declares; no colour: the role's default.
+    pub colour: Option<String>,
+    pub shape: &'static str,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -619,6 +622,8 @@ mod tests {
                 contact_radius_m: 0.1,
                 oriented: false,
                 role: "obstacle",
+                colour: None,
+                shape: "disc",
             }],
             objects: vec![
                 ObjectView {

@@ -9,6 +9,7 @@ use super::page::{plain_outcome, ArenaView, ClassView, FieldOfView, ObjectView, 
 use brooks::battery::Verdict;
 use brooks::trace::read::{RecordedEpisode, TraceReadError};
 use brooks_tasks::{RunLabel, Task, TaskRegistry};
+use brooks_worlds::classes::Shape;
 use brooks_worlds::experiment::ExperimentSpec;
 use brooks_worlds::task::ContactRole;
 
@@ -142,6 +143,8 @@ fn arena_of(task: &dyn Task, spec: &ExperimentSpec) -> Result<ArenaView, Box<dyn
                 contact_radius_m: c.contact_radius_m,
                 oriented: c.is_oriented(),
                 role: role(id.index()),
+                colour: c.look.as_ref().map(|l| l.colour.clone()),
+                shape: c.look.as_ref().map_or(Shape::Disc, |l| l.shape).name(),
             })
             .collect(),
         objects: world

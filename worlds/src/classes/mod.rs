@@ -144,6 +144,7 @@ pub trait EchoWindows: Send + Sync {
 ///     aspects_deg: vec![0],
 ///     windows: Arc::new(WindowTable { windows: Vec::new() }),
 ///     model: Arc::new(Bush),
+///     look: None,
 /// })?;
 /// let source = ProceduralSource::new(ProceduralConfig::default());
 /// let cell = CellId { class: bush, distance_m: 1.0, azimuth_deg: 0, aspect_deg: 0 };
@@ -214,6 +215,37 @@ pub struct ObjectClass {
     pub aspects_deg: Vec<i32>,
     pub windows: Arc<dyn EchoWindows>,
     pub model: Arc<dyn ProceduralObject>,
+    /// How a viewer draws it; `None`: a default by its role in the task (what may be
+    /// touched in one colour, obstacles by class).
+    pub look: Option<ClassLook>,
+}
+
+/// How a viewer draws objects of a class: a colour and a shape, declared with the class.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ClassLook {
+    /// `#rrggbb`.
+    pub colour: String,
+    pub shape: Shape,
+}
+
+/// The outline a viewer draws an object with (its size is the class's contact radius).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Shape {
+    #[default]
+    Disc,
+    Square,
+    Diamond,
+}
+
+impl Shape {
+    /// Its name in the viewer's page data.
+    pub fn name(self) -> &'static str {
+        match self {
+            Shape::Disc => "disc",
+            Shape::Square => "square",
+            Shape::Diamond => "diamond",
+        }
+    }
 }
 
 impl ObjectClass {
@@ -248,6 +280,12 @@ impl ObjectClass {
         }
         if self.aspects_deg.is_empty() {
             return Err("it needs at least one aspect (0 for an unoriented class)".into());
+        }
+        if let Some(look) = &self.look {
+            let c = look.colour.as_bytes();
+            if !(c.len() == 7 && c[0] == b'#' && c[1..].iter().all(u8::is_ascii_hexdigit)) {
+                return Err(format!("its colour must be `#rrggbb`, got `{}`", look.colour));
+            }
         }
         for (what, r) in [("contact", self.contact_radius_m), ("body", self.body_radius_m)] {
             if !(r.is_finite() && r >= 0.0) {
@@ -295,6 +333,7 @@ impl ClassRegistry {
                 aspects_deg: vec![0],
                 windows: Arc::new(Background),
                 model: Arc::new(Background),
+                look: None,
             }],
         }
     }
@@ -430,6 +469,24 @@ mod tests {
         bad.aliases.clear();
         bad.distances_m = vec![1.0, 0.5];
         assert!(r.register(bad).unwrap_err().to_string().contains("ascending"));
+    }
+
+    #[test]
+    fn a_declared_look_is_a_colour_the_viewer_can_draw() {
+        let look = |colour: &str| ObjectClass {
+            name: "post".into(),
+            folder: "post".into(),
+            look: Some(ClassLook {
+                colour: colour.into(),
+                shape: Shape::Square,
+            }),
+            ..super::reference::pole()
+        };
+        assert!(ClassRegistry::new().register(look("#1a2B3c")).is_ok());
+        for bad in ["red", "#12345", "#1234567", "#12345g", "\"><b>"] {
+            let err = ClassRegistry::new().register(look(bad)).unwrap_err().to_string();
+            assert!(err.contains("its colour must be `#rrggbb`"), "{bad}: {err}");
+        }
     }
 
     #[test]

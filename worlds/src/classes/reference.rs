@@ -32,6 +32,7 @@ pub fn pole() -> ObjectClass {
         aspects_deg: vec![0],
         windows: Arc::new(PoleWindows),
         model: Arc::new(PoleReflector),
+        look: None,
     }
 }
 
@@ -47,6 +48,7 @@ pub fn plant() -> ObjectClass {
         aspects_deg: vec![0],
         windows: Arc::new(plant_windows()),
         model: Arc::new(Foliage),
+        look: None,
     }
 }
 

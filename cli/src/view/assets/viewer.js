@@ -62,8 +62,10 @@
   // A class's default colour by its role in the task: what may be touched (food, a goal) in
   // the target's gold, obstacles in the palette by class.
   const GOAL_COLOR = "#d4a000";
+  const HEX = /^#[0-9a-fA-F]{6}$/;
   const classColorOf = (arena, i) => {
     const c = arena && arena.classes && arena.classes[i];
+    if (c && typeof c.colour === "string" && HEX.test(c.colour)) return c.colour; // as it declares
     return c && (c.role === "food" || c.role === "goal") ? GOAL_COLOR : classColor(i);
   };
   const eventStyle = (kind) => EVENT_STYLE[kind] || OTHER_EVENT;
@@ -523,7 +525,10 @@
       const r = Math.max(2, (finite(cls.contact_radius_m) ? cls.contact_radius_m : 0) * tf.s);
       const color = classColorOf(arena, o.class), px = tf.x(o.x), py = tf.y(o.y);
       g.beginPath();
-      g.arc(px, py, r, 0, 2 * Math.PI);
+      if (cls.shape === "square") g.rect(px - r, py - r, 2 * r, 2 * r);
+      else if (cls.shape === "diamond") {
+        g.moveTo(px, py - r); g.lineTo(px + r, py); g.lineTo(px, py + r); g.lineTo(px - r, py); g.closePath();
+      } else g.arc(px, py, r, 0, 2 * Math.PI);
       fill(g, rgba(color, 0.35));
       stroke(g, color, 1);
       if (finite(o.orientation_deg)) {
