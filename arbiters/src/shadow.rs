@@ -55,6 +55,22 @@ impl<A> Shadowed<A> {
     }
 }
 
+impl<P: 'static, F: 'static> Shadowed<Box<dyn Arbiter<P, F> + Send>> {
+    /// `driver` shadowed by `shadows`, boxed as an arbiter of its own; `driver` itself,
+    /// untouched, when there are none (a battery that compares nothing pays nothing).
+    pub fn around(
+        driver: Box<dyn Arbiter<P, F> + Send>,
+        shadows: Vec<Box<dyn Arbiter<P, F> + Send>>,
+        counts: &Arc<Disagreements>,
+    ) -> Box<dyn Arbiter<P, F> + Send> {
+        if shadows.is_empty() {
+            driver
+        } else {
+            Box::new(Self::new(driver, shadows, counts.clone()))
+        }
+    }
+}
+
 impl<P, F, A: Arbiter<P, F>> Arbiter<P, F> for Shadowed<A> {
     fn decide(&mut self, input: &ArbiterInput<'_, P, F>, rng: &mut Rng) -> Decision {
         // Each shadow draws from its own copy of the stream as the driver found it, so that

@@ -79,15 +79,11 @@ impl Bat {
         let world = self.world_of(spec)?;
         let counts = Disagreements::new(shadows.len());
         let build = || -> Result<BatArbiter, AssemblyError> {
-            let driver = choice.build(&self.arbiters)?;
-            if shadows.is_empty() {
-                return Ok(driver);
-            }
             let others = shadows
                 .iter()
                 .map(|s| s.build(&self.arbiters))
                 .collect::<Result<Vec<_>, _>>()?;
-            Ok(Box::new(Shadowed::new(driver, others, counts.clone())))
+            Ok(Shadowed::around(choice.build(&self.arbiters)?, others, &counts))
         };
         // Assemble one agent first, so that an error names the spec and its key.
         self.agent(spec, build()?)?;

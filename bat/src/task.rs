@@ -7,7 +7,7 @@ use crate::policy::{self, PolicySource};
 use crate::training::{BatchCurriculumEnv, CurriculumEnv, Schedule};
 use crate::training_run::run_training;
 use crate::BatError;
-use brooks::battery::{TraceMode, Verdict};
+use brooks::battery::Verdict;
 use brooks::trace::read::RecordedEpisode;
 use brooks_sen::train::Observer;
 use brooks_tasks::driver::{bench_figures, replay_episode, time_env};
@@ -182,21 +182,15 @@ impl Task for ForagingTask {
     }
 
     fn loops(&self) -> Vec<Part> {
-        self.bat()
-            .map(|b| b.loops.describe().map(|(n, d)| Part::new(n, d)).collect())
-            .unwrap_or_default()
+        self.bat().map(|b| Part::all_of(&b.loops)).unwrap_or_default()
     }
 
     fn arbiters(&self) -> Vec<Part> {
-        self.bat()
-            .map(|b| b.arbiters.describe().map(|(n, d)| Part::new(n, d)).collect())
-            .unwrap_or_default()
+        self.bat().map(|b| Part::all_of(&b.arbiters)).unwrap_or_default()
     }
 
     fn cues(&self) -> Vec<Part> {
-        self.bat()
-            .map(|b| b.cues.describe().map(|(n, d)| Part::new(n, d)).collect())
-            .unwrap_or_default()
+        self.bat().map(|b| Part::all_of(&b.cues)).unwrap_or_default()
     }
 
     fn arenas(&self) -> Vec<String> {
@@ -273,8 +267,7 @@ impl Task for ForagingTask {
             .collect::<Result<Vec<_>, _>>()?;
         let bank = open_bank(&request.bank, &bat.catalog.classes)?;
         let mut config = bat.battery_config(spec, request.episodes, request.seed);
-        config.trace = request.trace;
-        config.trace_percepts = request.trace_percepts && request.trace != TraceMode::None;
+        request.trace_into(&mut config);
         if let Some(label) = &request.label {
             config.label = run_label(&self.name, label, &choice);
         }

@@ -207,21 +207,15 @@ impl Task for BeaconTask {
     }
 
     fn loops(&self) -> Vec<Part> {
-        self.bat()
-            .map(|b| b.loops.describe().map(|(n, d)| Part::new(n, d)).collect())
-            .unwrap_or_default()
+        self.bat().map(|b| Part::all_of(&b.loops)).unwrap_or_default()
     }
 
     fn arbiters(&self) -> Vec<Part> {
-        self.bat()
-            .map(|b| b.arbiters.describe().map(|(n, d)| Part::new(n, d)).collect())
-            .unwrap_or_default()
+        self.bat().map(|b| Part::all_of(&b.arbiters)).unwrap_or_default()
     }
 
     fn cues(&self) -> Vec<Part> {
-        self.bat()
-            .map(|b| b.cues.describe().map(|(n, d)| Part::new(n, d)).collect())
-            .unwrap_or_default()
+        self.bat().map(|b| Part::all_of(&b.cues)).unwrap_or_default()
     }
 
     fn labellers(&self) -> Vec<String> {
@@ -264,8 +258,7 @@ impl Task for BeaconTask {
         let choice = self.choose(spec, &request.arbiter)?;
         let bank = open_bank(&request.bank, &bat.catalog.classes)?;
         let mut config = bat.battery_config(spec, request.episodes, request.seed);
-        config.trace = request.trace;
-        config.trace_percepts = request.trace_percepts;
+        request.trace_into(&mut config);
         if let Some(label) = &request.label {
             config.label = RunLabel {
                 task: Some(TASK.into()),

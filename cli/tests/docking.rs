@@ -5,6 +5,8 @@ use std::process::Output;
 
 mod common;
 
+use common::inline_data;
+
 fn brooks(args: &[&str]) -> Output {
     common::brooks().args(args).output().expect("the brooks binary runs")
 }
@@ -160,12 +162,6 @@ fn train_writes_a_three_loop_policy_that_compare_flies() {
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("agent.loops") && err.contains("\"dock\""), "{err}");
-}
-
-fn inline_data(page: &str) -> serde_json::Value {
-    let start = page.find(r#"id="brooks-data">"#).unwrap() + r#"id="brooks-data">"#.len();
-    let len = page[start..].find("</script>").unwrap();
-    serde_json::from_str(&page[start..start + len]).unwrap()
 }
 
 /// The docking task through the command line: `brooks run` gives the rates `brooks compare`

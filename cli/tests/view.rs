@@ -4,7 +4,7 @@
 mod common;
 
 use brooks::trace::read::TraceReader;
-use common::{brooks, fixture_trace, Server};
+use common::{brooks, fixture_trace, inline_data, Server};
 use std::io::{BufReader, Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
@@ -12,13 +12,6 @@ use std::path::{Path, PathBuf};
 /// A fresh trace of `episodes` episodes of the fixture under `arbiter`.
 fn trace(dir: &Path, arbiter: &str, episodes: u32, percepts: bool) -> PathBuf {
     fixture_trace(dir, arbiter, episodes, percepts).0
-}
-
-/// The JSON between `<script type="application/json" id="brooks-data">` and `</script>`.
-fn inline_data(page: &str) -> serde_json::Value {
-    let start = page.find(r#"id="brooks-data">"#).unwrap() + r#"id="brooks-data">"#.len();
-    let len = page[start..].find("</script>").unwrap();
-    serde_json::from_str(&page[start..start + len]).unwrap()
 }
 
 #[test]

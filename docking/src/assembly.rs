@@ -421,11 +421,8 @@ impl NectarBat {
         let counts = Disagreements::new(shadows.len());
         let make = |c: &ArbiterChoice| -> Result<DockingArbiter, AssemblyError> { self.make_arbiter(c) };
         let build = || -> Result<DockingArbiter, AssemblyError> {
-            if shadows.is_empty() {
-                return make(choice);
-            }
             let others = shadows.iter().map(make).collect::<Result<Vec<_>, _>>()?;
-            Ok(Box::new(Shadowed::new(make(choice)?, others, counts.clone())))
+            Ok(Shadowed::around(make(choice)?, others, &counts))
         };
         self.agent(spec, build()?)?;
         // Episodes side by side, `config.lanes` per thread, their echoes through the

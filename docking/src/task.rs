@@ -5,7 +5,7 @@ use crate::assembly::{ArbiterChoice, NectarBat, DEFAULT_POLICY};
 use crate::labeller::{DockingLabeller, LABELS};
 use crate::training::{observation, DockingCurriculumEnv};
 use crate::DockingError;
-use brooks::battery::{TraceMode, Verdict};
+use brooks::battery::Verdict;
 use brooks::trace::read::RecordedEpisode;
 use brooks_bat::task::open_bank;
 use brooks_bat::training::Schedule;
@@ -113,15 +113,11 @@ impl Task for DockingTask {
     }
 
     fn loops(&self) -> Vec<Part> {
-        self.nectar()
-            .map(|n| n.loops.describe().map(|(n, d)| Part::new(n, d)).collect())
-            .unwrap_or_default()
+        self.nectar().map(|n| Part::all_of(&n.loops)).unwrap_or_default()
     }
 
     fn arbiters(&self) -> Vec<Part> {
-        self.nectar()
-            .map(|n| n.arbiters.describe().map(|(n, d)| Part::new(n, d)).collect())
-            .unwrap_or_default()
+        self.nectar().map(|n| Part::all_of(&n.arbiters)).unwrap_or_default()
     }
 
     fn cues(&self) -> Vec<Part> {
@@ -188,8 +184,7 @@ impl Task for DockingTask {
             .collect::<Result<Vec<_>, _>>()?;
         let bank = open_bank(&request.bank, &nectar.catalog.classes)?;
         let mut config = nectar.battery_config(spec, request.episodes, request.seed);
-        config.trace = request.trace;
-        config.trace_percepts = request.trace_percepts && request.trace != TraceMode::None;
+        request.trace_into(&mut config);
         if let Some(label) = &request.label {
             config.label = run_label(label, &choice);
         }

@@ -302,6 +302,36 @@ pub struct BatteryReport<O> {
     pub traces: Vec<u8>,
 }
 
+impl<O> BatteryReport<O> {
+    /// The same report with each episode's outcome mapped by `f` (a task's outcome reduced to
+    /// its label, say); everything else as it was.
+    pub fn map_outcomes<Q>(self, mut f: impl FnMut(O) -> Q) -> BatteryReport<Q> {
+        BatteryReport {
+            name: self.name,
+            attempts: self.attempts,
+            reached: self.reached,
+            shard: self.shard,
+            wanted: self.wanted,
+            loops: self.loops,
+            episodes: self
+                .episodes
+                .into_iter()
+                .map(|e| EpisodeResult {
+                    index: e.index,
+                    seed: e.seed,
+                    steps: e.steps,
+                    truncated: e.truncated,
+                    selections: e.selections,
+                    scores: e.scores,
+                    scores_per_step: e.scores_per_step,
+                    outcome: f(e.outcome),
+                })
+                .collect(),
+            traces: self.traces,
+        }
+    }
+}
+
 impl<O: EpisodeOutcome> BatteryReport<O> {
     /// The fraction of episodes with each of `labels` (the task's declared outcomes).
     pub fn label_rates(&self, labels: &[String]) -> Vec<(String, f64)> {

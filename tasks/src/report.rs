@@ -1,7 +1,7 @@
 //! A battery's results as every tool reads them, whatever the task: each episode with its
 //! outcome's label, the rates the task prints, and the summary its `--json` gives.
 
-use brooks::battery::{BatteryReport, EpisodeOutcome, EpisodeResult};
+use brooks::battery::{BatteryReport, EpisodeOutcome};
 use serde::{Deserialize, Serialize};
 
 /// An outcome reduced to its label (one of the task's [`crate::OutcomeLabel`]s).
@@ -66,41 +66,9 @@ impl TaskReport {
 
 /// `report` with each outcome reduced to its label.
 pub fn labelled<O: EpisodeOutcome>(report: BatteryReport<O>) -> BatteryReport<Labelled> {
-    let BatteryReport {
-        name,
-        attempts,
-        reached,
-        shard,
-        wanted,
-        loops,
-        episodes,
-        traces,
-    } = report;
-    let episodes = episodes
-        .into_iter()
-        .map(|e| EpisodeResult {
-            index: e.index,
-            seed: e.seed,
-            steps: e.steps,
-            truncated: e.truncated,
-            selections: e.selections,
-            scores: e.scores,
-            scores_per_step: e.scores_per_step,
-            outcome: Labelled {
-                label: e.outcome.label().to_string(),
-            },
-        })
-        .collect();
-    BatteryReport {
-        name,
-        attempts,
-        reached,
-        shard,
-        wanted,
-        loops,
-        episodes,
-        traces,
-    }
+    report.map_outcomes(|o| Labelled {
+        label: o.label().to_string(),
+    })
 }
 
 /// The share of `report`'s episodes with each of `labels`, as rates in that order.

@@ -2,7 +2,7 @@
 //! training run, a timing. A task resolves the names against its own registries.
 
 use crate::run_label::RunLabel;
-use brooks::battery::TraceMode;
+use brooks::battery::{BatteryConfig, TraceMode};
 use std::path::PathBuf;
 
 /// An arbiter chosen by its registered name, with the policy file a learned one flies
@@ -129,6 +129,13 @@ pub struct BenchFigures {
 }
 
 impl BatteryRequest {
+    /// What the request asks of the traces, into `config`: the trace mode, and percepts only
+    /// when anything is traced.
+    pub fn trace_into(&self, config: &mut BatteryConfig) {
+        config.trace = self.trace;
+        config.trace_percepts = self.trace_percepts && self.trace != TraceMode::None;
+    }
+
     /// Refuse a battery that cannot give a rate: one of no episodes.
     pub fn check(&self) -> Result<(), crate::TaskError> {
         if self.episodes == 0 {

@@ -4,6 +4,7 @@ use crate::error::TaskError;
 use crate::report::TaskReport;
 use crate::request::{BatteryRequest, BenchFigures, BenchRequest, ReplayRequest, Replayed, TrainRequest, Trained};
 use brooks::battery::Verdict;
+use brooks::registry::Registry;
 use brooks::trace::read::RecordedEpisode;
 use brooks_sen::train::Observer;
 use brooks_worlds::classes::ClassRegistry;
@@ -59,6 +60,11 @@ impl Part {
             name: name.into(),
             description: description.into(),
         }
+    }
+
+    /// Every part `registry` holds (its loops, arbiters, cue extractors), by name.
+    pub fn all_of<T: ?Sized, A>(registry: &Registry<T, A>) -> Vec<Part> {
+        registry.describe().map(|(n, d)| Part::new(n, d)).collect()
     }
 }
 

@@ -74,3 +74,11 @@ impl Drop for Server {
         let _ = self.child.wait();
     }
 }
+
+/// The JSON of a written page: between `<script type="application/json" id="brooks-data">`
+/// and `</script>`.
+pub fn inline_data(page: &str) -> serde_json::Value {
+    let start = page.find(r#"id="brooks-data">"#).unwrap() + r#"id="brooks-data">"#.len();
+    let len = page[start..].find("</script>").unwrap();
+    serde_json::from_str(&page[start..start + len]).unwrap()
+}
